@@ -1,0 +1,16 @@
+# The comparison case measured with peer codes: tank 1.08 x 0.6 m, one water layer 0.3 m
+# deep, sway 1 cm at 4.0 rad/s, 10 s.
+slosh_node:
+  ros__parameters:
+    tank: {length: 1.08, height: 0.6, breadth: 1.0}
+    layers:
+      names: [water]
+      density: [1000.0]
+      viscosity: [1.0e-3]
+      thickness: [0.3]
+      surface_tension: [0.0727]
+    motion:
+      sway: {amplitude: 0.01, frequency: 4.0}
+    solver: {dx: 0.01, dt: 0.002}
+    probes: {names: [left, centre], x: [0.02, 0.54]}
+    run: {duration: 10.0, output_rate: 50.0}

@@ -1,0 +1,175 @@
+//! `slosh`: the offline command line — linear modes, offline runs, benchmark.
+
+use clap::{Parser, Subcommand};
+use slosh::case::{layer_specs, Case};
+use slosh::config::Config;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "slosh", version, about = "Multiphase MPS sloshing simulator (offline tools)")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Linear natural frequencies and mode shapes (n = 1..4) of the configured layers.
+    Modes { config: PathBuf },
+    /// Run a case offline and write probes.csv, loads.csv, summary.json, elevations.png.
+    Run {
+        config: PathBuf,
+        /// Simulated duration in s (default: run.duration of the config).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Particle spacing in m (default: solver.dx of the config).
+        #[arg(long)]
+        dx: Option<f64>,
+        /// Output folder.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Real-time factors of the Molin roll case (dx 0.02, 0.01, 0.005 m) and peer_sway (0.02, 0.01 m).
+    Bench {
+        /// Folder holding molin_roll.yaml and peer_sway.yaml.
+        #[arg(long, default_value = "config")]
+        configs: PathBuf,
+        /// Simulated seconds per case at dx = 0.02 m (halved at each finer dx).
+        #[arg(long, default_value_t = 2.0)]
+        duration: f64,
+    },
+}
+
+fn load(path: &PathBuf, dx: Option<f64>) -> Result<Config, String> {
+    let mut cfg = Config::from_file(path).map_err(|e| e.to_string())?;
+    if let Some(dx) = dx {
+        cfg.solver.dx = dx;
+        cfg.validate().map_err(|e| e.to_string())?;
+    }
+    Ok(cfg)
+}
+
+/// Process CPU time (user + system) in seconds, from /proc/self/stat.
+fn cpu_seconds() -> f64 {
+    let Ok(s) = std::fs::read_to_string("/proc/self/stat") else { return f64::NAN };
+    let rest = s.rsplit(')').next().unwrap_or("");
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let tick = 100.0; // USER_HZ on Linux
+    match (f.get(11).and_then(|v| v.parse::<f64>().ok()), f.get(12).and_then(|v| v.parse::<f64>().ok())) {
+        (Some(u), Some(sy)) => (u + sy) / tick,
+        _ => f64::NAN,
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.cmd {
+        Cmd::Modes { config } => match load(&config, None) {
+            Ok(cfg) => match slosh::modes::format_table(&layer_specs(&cfg), &cfg.layers.names, cfg.tank.length, cfg.motion.gravity, 4) {
+                Ok(t) => {
+                    print!("{t}");
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(2)
+                }
+            },
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(2)
+            }
+        },
+        Cmd::Run { config, duration, dx, out, quiet } => {
+            let cfg = match load(&config, dx) {
+                Ok(c) => c,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            let mut case = match Case::new(&cfg) {
+                Ok(c) => c,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            let dur = duration.unwrap_or(cfg.run.duration);
+            if !(dur > 0.0 && dur.is_finite()) {
+                eprintln!("error: --duration = {dur}: expected a positive number of seconds");
+                return ExitCode::from(2);
+            }
+            let bar = indicatif::ProgressBar::new((dur * 1000.0) as u64);
+            if quiet {
+                bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+            }
+            bar.set_style(indicatif::ProgressStyle::with_template("{bar:40} {msg} ETA {eta}").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
+            let start = std::time::Instant::now();
+            let series = slosh::run::simulate(&mut case, dur, |t, _| {
+                bar.set_position((t * 1000.0) as u64);
+                let rtf = t / start.elapsed().as_secs_f64().max(1e-9);
+                bar.set_message(format!("t = {t:.2} s  RTF {rtf:.2}"));
+            });
+            bar.finish_and_clear();
+            if let Err(e) = slosh::run::write_outputs(&out, &series, &case) {
+                eprintln!("error: writing {}: {e}", out.display());
+                return ExitCode::from(1);
+            }
+            if let Some(t) = series.diverged_at {
+                eprintln!("error: the solver diverged at t = {t:.3} s (a particle exceeded 20 m/s or the state became non-finite); outputs up to then are in {}", out.display());
+                return ExitCode::from(3);
+            }
+            println!("{} particles, {} steps, {:.2} s simulated in {:.2} s (RTF {:.3}); outputs in {}", series.particles_start, series.steps, dur, series.wall_seconds, dur / series.wall_seconds, out.display());
+            ExitCode::SUCCESS
+        }
+        Cmd::Bench { configs, duration } => {
+            println!("| case | dx (m) | particles | mean dt (s) | steps/s | real-time factor | CPU-s per sim-s | mean PPE iters | ns per particle-step |");
+            println!("|---|---|---|---|---|---|---|---|---|");
+            for (name, dx) in [("molin_roll", 0.02), ("molin_roll", 0.01), ("molin_roll", 0.005), ("peer_sway", 0.02), ("peer_sway", 0.01)] {
+                let path = configs.join(format!("{name}.yaml"));
+                let cfg = match load(&path, Some(dx)) {
+                    Ok(c) => c,
+                    Err(e) => {
+                        eprintln!("error: {e}");
+                        return ExitCode::from(2);
+                    }
+                };
+                let mut case = match Case::new(&cfg) {
+                    Ok(c) => c,
+                    Err(e) => {
+                        eprintln!("error: {e}");
+                        return ExitCode::from(2);
+                    }
+                };
+                let dur = duration * dx / 0.02;
+                let n = case.solver.particles.len();
+                let cpu0 = cpu_seconds();
+                let s = slosh::run::simulate(&mut case, dur, |_, _| {});
+                let cpu = cpu_seconds() - cpu0;
+                let steps = s.steps as f64;
+                let dur = match s.diverged_at {
+                    Some(t) => {
+                        eprintln!("warning: {name} at dx = {dx} diverged at t = {t:.2} s; rates are over the steps before it");
+                        t
+                    }
+                    None => dur,
+                };
+                println!(
+                    "| {name} | {dx} | {n} | {:.2e} | {:.0} | {:.3} | {:.2} | {:.1} | {:.0} |",
+                    dur / steps,
+                    steps / s.wall_seconds,
+                    dur / s.wall_seconds,
+                    cpu / dur,
+                    s.ppe_iterations as f64 / steps,
+                    s.wall_seconds * 1e9 / (steps * n as f64)
+                );
+            }
+            ExitCode::SUCCESS
+        }
+    }
+}

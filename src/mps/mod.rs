@@ -1,0 +1,907 @@
+//! The multiphase MPS solver of Wen & Wan (the paper), pure numerics: no ROS, no files, no
+//! global state; deterministic (the same input gives bit-identical output, whatever the
+//! number of threads).
+//!
+//! One set of equations for all phases with per-particle density and viscosity (Eqs. 1–2,
+//! read as `ρ Du/Dt = −∇P + ∇·(μ∇u) + ρ f + F_s`), density smoothing at interfaces (Eq. 4),
+//! harmonic-mean inter-particle viscosity (Eq. 8), CCSF interface tension (Eqs. 10–16), the
+//! mixed-source PPE (Eq. 17), asymmetry free-surface detection (Eqs. 18–19) and mirrored
+//! ghost walls (Eq. 20). See [`Solver::step`] for the order of operations.
+
+pub mod kernel;
+pub mod neighbours;
+mod par;
+pub mod ppe;
+pub mod surface;
+pub mod tension;
+pub mod walls;
+
+pub use ppe::{JacobiCg, LinearSolver, SolveStats, SparseSym};
+pub use surface::{Asymmetry, SurfaceDetector};
+pub use walls::Geometry;
+
+use kernel::{gauss, weight};
+use neighbours::{CellGrid, NeighbourList};
+use walls::GhostLink;
+
+/// Space dimension d of the operators.
+const DIM: f64 = 2.0;
+
+/// One liquid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Phase {
+    /// kg/m³
+    pub density: f64,
+    /// Pa·s (dynamic)
+    pub viscosity: f64,
+}
+
+/// An interface that carries tension: between `upper` (None = the gas above the free
+/// surface) and `lower`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Interface {
+    pub upper: Option<u8>,
+    pub lower: u8,
+    /// N/m
+    pub sigma: f64,
+}
+
+/// Numerical parameters of the method. Radii are in units of the particle spacing l0 = dx.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Params {
+    /// m, initial particle spacing l0.
+    pub dx: f64,
+    /// r_e for number density, density smoothing, gradient, divergence and the free-surface
+    /// test, in units of dx (default 2.1).
+    pub re: f64,
+    /// r_e of the Laplacian (viscosity, PPE), in units of dx (default 4.0).
+    pub re_lap: f64,
+    /// Smoothing radius r_s of the Gaussian colour (Eq. 12), in units of dx (default 4.0).
+    pub rs: f64,
+    /// Mixed-source relaxation γ of Eq. 17 (default 0.01).
+    pub gamma: f64,
+    /// Free-surface number-density bounds and asymmetry ratio (defaults 0.8, 0.97, 0.9).
+    pub surface_n_low: f64,
+    pub surface_n_high: f64,
+    pub surface_f: f64,
+    /// Relative residual tolerance of the PPE solve (default 1e-6).
+    pub ppe_tol: f64,
+    /// Iteration cap of the PPE solve (default 2000).
+    pub ppe_max_iter: usize,
+    /// Density smoothing (Eq. 4) at interfaces (default on).
+    pub density_smoothing: bool,
+    /// CCSF interface tension (default on).
+    pub tension: bool,
+    /// Stability aid outside the paper: reflect particles that cross a wall (default on).
+    pub wall_guard: bool,
+    /// Stability aid outside the paper: set negative PPE pressures to zero before the
+    /// gradient (default off).
+    pub clamp_negative_pressure: bool,
+    /// Stability aid outside the paper (Koshizuka's collision model): particle pairs closer
+    /// than this distance (in units of dx) that still approach each other lose the normal
+    /// part of their relative velocity, with restitution `collision_restitution`. 0 = off.
+    /// Default 0.5.
+    pub collision_distance: f64,
+    /// Restitution coefficient of the collision model, in [0, 1]. Default 0.2.
+    pub collision_restitution: f64,
+    /// PPE in the variable-density form ⟨∇·(ρ⁻¹∇P)⟩ with the pair coefficient 2/(ρ_i+ρ_j),
+    /// instead of Eq. 17's ρ_i⁻¹⟨∇²P⟩ (identical for one phase; see README). Default on.
+    pub variable_density_ppe: bool,
+    /// Pressure gradient model: first-order corrected (Eq. 5 with the correction matrix,
+    /// default) or the paper's P_min form (Eq. 5 as printed).
+    pub gradient: Gradient,
+    /// Outside the paper: in the PPE, the part of a particle's Laplacian support that holds
+    /// no particle (n⁰ − Σ W, the air above a free surface) is coupled to P = 0. Without it
+    /// the truncated Laplacian doubles the pressure one row below the surface (measured
+    /// 404 Pa against 196 Pa exact). Default on.
+    pub virtual_air: bool,
+    /// m/s: a particle faster than this (or a non-finite state) marks the step as diverged
+    /// (default 20; sloshing never comes near it).
+    pub divergence_speed: f64,
+    /// Stability aid outside the paper (particle shifting): after each step particles move
+    /// by `−shifting · l0² ∇C`, ∇C = (d/n⁰) Σ r_ij/r_ij² W (down the particle-concentration
+    /// gradient), without the normal component on free-surface particles. 0 = off.
+    pub shifting: f64,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Self {
+            dx: 0.01,
+            re: 2.1,
+            re_lap: 4.0,
+            rs: 4.0,
+            gamma: 0.01,
+            surface_n_low: 0.8,
+            surface_n_high: 0.97,
+            surface_f: 0.9,
+            ppe_tol: 1e-6,
+            ppe_max_iter: 2000,
+            density_smoothing: true,
+            tension: true,
+            wall_guard: true,
+            clamp_negative_pressure: false,
+            collision_distance: 0.5,
+            collision_restitution: 0.2,
+            shifting: 0.0,
+            variable_density_ppe: true,
+            gradient: Gradient::Corrected,
+            divergence_speed: 20.0,
+            virtual_air: true,
+        }
+    }
+}
+
+/// Pressure gradient model (see [`Params::gradient`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Gradient {
+    /// Eq. 5 as printed: `(d/n⁰) Σ (P_j − P_i,min) r_ij/r_ij² W`.
+    Pmin,
+    /// Eq. 5's consistent difference `(P_j − P_i)` with the first-order correction matrix
+    /// `C_i = [Σ r_ij⊗r_ij/r_ij² W]⁻¹` (exact for linear fields on any particle arrangement).
+    Corrected,
+}
+
+/// Rigid-body motion of the tank, all in the tank frame, at one instant.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Kinematics {
+    /// m/s², gravity expressed in the tank frame (Rᵀg), in-plane (x, z) components.
+    pub g: [f64; 2],
+    /// m/s², acceleration of the tank origin, in the tank frame.
+    pub a_o: [f64; 2],
+    /// rad/s, angular velocity about the section normal +y.
+    pub omega: f64,
+    /// rad/s², angular acceleration about +y.
+    pub alpha: f64,
+}
+
+impl Kinematics {
+    /// Body force per unit mass on a particle at r = (x, z) with relative velocity (u, w):
+    /// `f = Rᵀg − a_O − α×r − 2ω×v − ω×(ω×r)` with ω = ω ŷ (SPEC §3), reduced to the plane.
+    #[inline(always)]
+    pub fn force(&self, x: f64, z: f64, u: f64, w: f64) -> [f64; 2] {
+        let (om, al) = (self.omega, self.alpha);
+        [
+            self.g[0] - self.a_o[0] - al * z - 2.0 * om * w + om * om * x,
+            self.g[1] - self.a_o[1] + al * x + 2.0 * om * u + om * om * z,
+        ]
+    }
+}
+
+/// Particle state, struct of arrays.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Particles {
+    /// m, tank frame
+    pub x: Vec<f64>,
+    pub z: Vec<f64>,
+    /// m/s, relative to the tank
+    pub u: Vec<f64>,
+    pub w: Vec<f64>,
+    /// Pa
+    pub p: Vec<f64>,
+    /// index into the solver's phases
+    pub phase: Vec<u8>,
+}
+
+impl Particles {
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+    pub fn push(&mut self, x: f64, z: f64, phase: u8) {
+        self.x.push(x);
+        self.z.push(z);
+        self.u.push(0.0);
+        self.w.push(0.0);
+        self.p.push(0.0);
+        self.phase.push(phase);
+    }
+}
+
+/// What one step did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepStats {
+    /// s
+    pub dt: f64,
+    pub ppe: SolveStats,
+    pub surface_particles: usize,
+    /// particles reflected by the wall guard this step
+    pub clamped: usize,
+    /// particle pairs whose approach the collision model stopped this step
+    pub collisions: usize,
+    /// the state became non-finite or a particle exceeded `Params::divergence_speed`
+    pub diverged: bool,
+    /// Body-force impulse over the step per metre of breadth: ∫Σ m f dt (N·s/m) for x and z,
+    /// and its moment about the tank origin, ∫Σ m (z f_x − x f_z) dt (N·m·s/m).
+    pub impulse: [f64; 3],
+}
+
+/// Kernel constants of the initial lattice.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Constants {
+    /// n⁰ for r_e (Eq. 6)
+    pub n0: f64,
+    /// n⁰ and λ (Eq. 9) for the Laplacian radius
+    pub n0_lap: f64,
+    pub lambda_lap: f64,
+    /// |F⁰| (Eq. 19)
+    pub f0: f64,
+    /// radii in m
+    pub re: f64,
+    pub re_lap: f64,
+    pub rs: f64,
+}
+
+/// The solver: particles, parameters and reusable work buffers.
+pub struct Solver {
+    pub geom: Geometry,
+    pub phases: Vec<Phase>,
+    pub interfaces: Vec<Interface>,
+    pub params: Params,
+    pub particles: Particles,
+    /// s, simulation time
+    pub t: f64,
+    pub consts: Constants,
+    linear: Box<dyn LinearSolver>,
+    last_dt: f64,
+    detector: Box<dyn SurfaceDetector>,
+    w: Work,
+}
+
+/// Work arrays over all points (fluid particles first, then ghosts).
+#[derive(Default)]
+struct Work {
+    ax: Vec<f64>,
+    az: Vec<f64>,
+    au: Vec<f64>,
+    aw: Vec<f64>,
+    ap: Vec<f64>,
+    aphase: Vec<u8>,
+    links: Vec<GhostLink>,
+    grid: CellGrid,
+    nl: NeighbourList,
+    /// per fluid particle
+    rho: Vec<f64>,
+    fx: Vec<f64>,
+    fz: Vec<f64>,
+    acc: Vec<[f64; 2]>,
+    nd: Vec<f64>,
+    surface: Vec<bool>,
+    div: Vec<f64>,
+    mat: SparseSym,
+    rhs: Vec<f64>,
+    pnew: Vec<f64>,
+    ustar: Vec<f64>,
+    wstar: Vec<f64>,
+}
+
+impl Solver {
+    pub fn new(geom: Geometry, phases: Vec<Phase>, interfaces: Vec<Interface>, params: Params, particles: Particles) -> Self {
+        let l0 = params.dx;
+        let (n0, _) = kernel::lattice_constants(l0, params.re * l0);
+        let (n0_lap, lambda_lap) = kernel::lattice_constants(l0, params.re_lap * l0);
+        let f0 = kernel::surface_asymmetry(l0, params.re * l0);
+        let consts = Constants { n0, n0_lap, lambda_lap, f0, re: params.re * l0, re_lap: params.re_lap * l0, rs: params.rs * l0 };
+        let detector = Box::new(Asymmetry { n0, f0, n_low: params.surface_n_low, n_high: params.surface_n_high, f_ratio: params.surface_f });
+        Self { geom, phases, interfaces, params, particles, t: 0.0, consts, linear: Box::new(JacobiCg::default()), last_dt: 0.0, detector, w: Work::default() }
+    }
+
+    /// Replaces the PPE solver.
+    pub fn set_linear_solver(&mut self, s: Box<dyn LinearSolver>) {
+        self.linear = s;
+    }
+
+    /// Replaces the free-surface detector.
+    pub fn set_surface_detector(&mut self, d: Box<dyn SurfaceDetector>) {
+        self.detector = d;
+    }
+
+    /// Mass per metre of breadth of particle i (kg/m): ρ l0².
+    #[inline]
+    pub fn mass(&self, i: usize) -> f64 {
+        self.phases[self.particles.phase[i] as usize].density * self.params.dx * self.params.dx
+    }
+
+    /// Largest particle speed (m/s).
+    pub fn max_speed(&self) -> f64 {
+        let p = &self.particles;
+        par::max(p.len(), |i| (p.u[i] * p.u[i] + p.w[i] * p.w[i]).sqrt())
+    }
+
+    /// CFL time step `min(dt_max, courant · l0 / max|u|)`.
+    pub fn cfl_dt(&self, courant: f64, dt_max: f64) -> f64 {
+        let v = self.max_speed();
+        if v > 0.0 {
+            (courant * self.params.dx / v).min(dt_max)
+        } else {
+            dt_max
+        }
+    }
+
+    /// Linear momentum per metre of breadth Σ m v (kg·m/s/m) and angular momentum about the
+    /// tank origin Σ m (z u − x w) (about +y).
+    pub fn momentum(&self) -> [f64; 3] {
+        let p = &self.particles;
+        let m = |i: usize| self.mass(i);
+        [
+            par::sum(p.len(), |i| m(i) * p.u[i]),
+            par::sum(p.len(), |i| m(i) * p.w[i]),
+            par::sum(p.len(), |i| m(i) * (p.z[i] * p.u[i] - p.x[i] * p.w[i])),
+        ]
+    }
+
+    /// Free-surface flags of the last step (one per particle).
+    pub fn surface_flags(&self) -> &[bool] {
+        &self.w.surface
+    }
+
+    /// Smoothed density (Eq. 4) of the last step, one per particle.
+    pub fn smoothed_density(&self) -> &[f64] {
+        &self.w.rho
+    }
+
+    /// Copies fluid positions into the all-points arrays, adds ghosts and rebuilds the
+    /// neighbour list.
+    fn rebuild(&mut self, x: &[f64], z: &[f64]) {
+        let w = &mut self.w;
+        let nf = x.len();
+        w.ax.clear();
+        w.ax.extend_from_slice(x);
+        w.az.clear();
+        w.az.extend_from_slice(z);
+        let rmax = self.consts.re.max(self.consts.re_lap).max(self.consts.rs);
+        walls::make_ghosts(&self.geom, rmax, &mut w.ax, &mut w.az, &mut w.links);
+        w.aphase.clear();
+        w.aphase.extend_from_slice(&self.particles.phase);
+        for l in &w.links {
+            w.aphase.push(self.particles.phase[l.src as usize]);
+        }
+        let g = &self.geom;
+        let bounds = [-rmax, g.length + rmax, -rmax, g.height + rmax];
+        neighbours::build(&mut w.grid, &mut w.nl, &w.ax, &w.az, nf, rmax, bounds);
+    }
+
+    /// Fills ghost velocities from the fluid velocities (Eq. 20: −u for mirrors).
+    fn gather_velocity(&mut self, u: &[f64], v: &[f64]) {
+        let w = &mut self.w;
+        w.au.clear();
+        w.au.extend_from_slice(u);
+        w.aw.clear();
+        w.aw.extend_from_slice(v);
+        for l in &w.links {
+            w.au.push(l.vel_sign * u[l.src as usize]);
+            w.aw.push(l.vel_sign * v[l.src as usize]);
+        }
+    }
+
+    /// Fills ghost pressures: the source's pressure plus the hydrostatic correction
+    /// ρ f·(r_g − r_i) (Eq. 20 and SPEC §4).
+    fn gather_pressure(&mut self) {
+        let w = &mut self.w;
+        let p = &self.particles.p;
+        w.ap.clear();
+        w.ap.extend_from_slice(p);
+        for l in &w.links {
+            let s = l.src as usize;
+            w.ap.push(p[s] + w.rho[s] * (w.fx[s] * l.dr[0] + w.fz[s] * l.dr[1]));
+        }
+    }
+
+    /// Advances the state by `dt` under the tank motion `kin` (evaluated at the step start).
+    ///
+    /// 1. At rⁿ: ghosts and neighbours; smoothed density (Eq. 4); explicit accelerations:
+    ///    viscosity (Eq. 8, harmonic mean), body force (SPEC §3), interface tension
+    ///    (Eqs. 10–16). `u* = uⁿ + Δt a`, `r* = rⁿ + Δt u*`.
+    /// 2. At r*: ghosts and neighbours; number density n* (Eq. 6); free surface
+    ///    (Eqs. 18–19); divergence of u* (Eq. 7); the PPE (Eq. 17) with P = 0 on the free
+    ///    surface, solved by preconditioned CG warm-started from Pⁿ.
+    /// 3. Pressure gradient (Eq. 5, with P_min) and the correction
+    ///    `u = u* − (Δt/ρ_i)∇P`, `r = r* + Δt (u − u*)`.
+    pub fn step(&mut self, kin: &Kinematics, dt: f64) -> StepStats {
+        let nf = self.particles.len();
+        let c = self.consts;
+        let prm = self.params.clone();
+        let l0 = prm.dx;
+        let mut stats = StepStats { dt, ..Default::default() };
+        self.last_dt = dt;
+
+        // ---- stage 1: explicit forces at rⁿ ----
+        let (x0, z0) = (self.particles.x.clone(), self.particles.z.clone());
+        self.rebuild(&x0, &z0);
+        let (u0, w0) = (self.particles.u.clone(), self.particles.w.clone());
+        self.gather_velocity(&u0, &w0);
+        let w = &mut self.w;
+        w.rho.resize(nf, 0.0);
+        w.fx.resize(nf, 0.0);
+        w.fz.resize(nf, 0.0);
+        w.acc.resize(nf, [0.0; 2]);
+        let phases = &self.phases;
+        {
+            let (ax, az, aph, nl) = (&w.ax, &w.az, &w.aphase, &w.nl);
+            let w0v = weight(0.0, c.re);
+            par::fill(&mut w.rho, |i| {
+                let own = phases[aph[i] as usize].density;
+                if !prm.density_smoothing {
+                    return own;
+                }
+                let (mut num, mut den, mut mixed) = (own * w0v, w0v, false);
+                for &j in nl.of(i) {
+                    let j = j as usize;
+                    let r = ((ax[j] - ax[i]).powi(2) + (az[j] - az[i]).powi(2)).sqrt();
+                    let wij = weight(r, c.re);
+                    if wij > 0.0 {
+                        let rj = phases[aph[j] as usize].density;
+                        mixed |= aph[j] != aph[i];
+                        num += rj * wij;
+                        den += wij;
+                    }
+                }
+                if mixed { num / den } else { own }
+            });
+        }
+        for i in 0..nf {
+            let f = kin.force(x0[i], z0[i], u0[i], w0[i]);
+            w.fx[i] = f[0];
+            w.fz[i] = f[1];
+        }
+        {
+            let m0 = l0 * l0;
+            let (fx, fz) = (&w.fx, &w.fz);
+            let mass = |i: usize| phases[self.particles.phase[i] as usize].density * m0;
+            stats.impulse = [
+                dt * par::sum(nf, |i| mass(i) * fx[i]),
+                dt * par::sum(nf, |i| mass(i) * fz[i]),
+                dt * par::sum(nf, |i| mass(i) * (z0[i] * fx[i] - x0[i] * fz[i])),
+            ];
+        }
+        {
+            let (ax, az, au, aw, aph, nl, rho, fx, fz) = (&w.ax, &w.az, &w.au, &w.aw, &w.aphase, &w.nl, &w.rho, &w.fx, &w.fz);
+            let coef = 2.0 * DIM / (c.lambda_lap * c.n0_lap);
+            let interfaces = &self.interfaces;
+            let tension_on = prm.tension && interfaces.iter().any(|f| f.sigma != 0.0);
+            par::fill(&mut w.acc, |i| {
+                let pi = aph[i];
+                let mui = phases[pi as usize].viscosity;
+                let (mut vx, mut vz) = (0.0, 0.0);
+                for &j in nl.of(i) {
+                    let j = j as usize;
+                    let r = ((ax[j] - ax[i]).powi(2) + (az[j] - az[i]).powi(2)).sqrt();
+                    let wij = weight(r, c.re_lap);
+                    if wij > 0.0 {
+                        let muj = phases[aph[j] as usize].viscosity;
+                        let mij = if mui + muj > 0.0 { 2.0 * mui * muj / (mui + muj) } else { 0.0 };
+                        vx += mij * (au[j] - au[i]) * wij;
+                        vz += mij * (aw[j] - aw[i]) * wij;
+                    }
+                }
+                let mut a = [coef * vx / rho[i] + fx[i], coef * vz / rho[i] + fz[i]];
+                if tension_on {
+                    let s = tension_force(i, ax, az, aph, nl, interfaces, c.rs, l0);
+                    a[0] += s[0] / rho[i];
+                    a[1] += s[1] / rho[i];
+                }
+                a
+            });
+        }
+        let mut ustar = std::mem::take(&mut w.ustar);
+        let mut wstar = std::mem::take(&mut w.wstar);
+        ustar.resize(nf, 0.0);
+        wstar.resize(nf, 0.0);
+        let mut xs = x0.clone();
+        let mut zs = z0.clone();
+        for i in 0..nf {
+            ustar[i] = u0[i] + dt * w.acc[i][0];
+            wstar[i] = w0[i] + dt * w.acc[i][1];
+            xs[i] += dt * ustar[i];
+            zs[i] += dt * wstar[i];
+        }
+
+        // ---- stage 2: pressure at r* ----
+        self.rebuild(&xs, &zs);
+        self.gather_velocity(&ustar, &wstar);
+        let w = &mut self.w;
+        w.nd.resize(nf, 0.0);
+        w.surface.resize(nf, false);
+        w.div.resize(nf, 0.0);
+        {
+            let (ax, az, au, aw, nl) = (&w.ax, &w.az, &w.au, &w.aw, &w.nl);
+            let det = &*self.detector;
+            let mut tmp: Vec<(f64, bool, f64)> = vec![(0.0, false, 0.0); nf];
+            par::fill(&mut tmp, |i| {
+                let (mut n, mut fx, mut fz, mut dv) = (0.0, 0.0, 0.0, 0.0);
+                for &j in nl.of(i) {
+                    let j = j as usize;
+                    let (dx, dz) = (ax[j] - ax[i], az[j] - az[i]);
+                    let r2 = dx * dx + dz * dz;
+                    let r = r2.sqrt();
+                    let wij = weight(r, c.re);
+                    if wij > 0.0 && r2 > 1e-24 {
+                        n += wij;
+                        fx += dx / r * wij;
+                        fz += dz / r * wij;
+                        dv += ((au[j] - au[i]) * dx + (aw[j] - aw[i]) * dz) / r2 * wij;
+                    }
+                }
+                let fabs = if n > 0.0 { DIM / n * (fx * fx + fz * fz).sqrt() } else { 0.0 };
+                (n, det.is_surface(n, fabs), DIM / c.n0 * dv)
+            });
+            for (i, (n, s, d)) in tmp.into_iter().enumerate() {
+                w.nd[i] = n;
+                w.surface[i] = s;
+                w.div[i] = d;
+            }
+        }
+        stats.surface_particles = w.surface.iter().filter(|&&s| s).count();
+        // assemble Σ_j W (P_i − P_j) = −(λn⁰/2d)·RHS_i (+ ghost hydrostatic constants)
+        {
+            let scale = c.lambda_lap * c.n0_lap / (2.0 * DIM);
+            let air = prm.virtual_air;
+            let (ax, az, nl, links, surf, rho, nd, div) = (&w.ax, &w.az, &w.nl, &w.links, &w.surface, &w.rho, &w.nd, &w.div);
+            let mat = &mut w.mat;
+            mat.diag.clear();
+            mat.start.clear();
+            mat.col.clear();
+            mat.val.clear();
+            mat.start.push(0);
+            w.rhs.clear();
+            for i in 0..nf {
+                if surf[i] {
+                    mat.diag.push(1.0);
+                    w.rhs.push(0.0);
+                    mat.start.push(mat.col.len());
+                    continue;
+                }
+                // Eq. 17 divided by ρ_i; with the variable-density form the Laplacian carries
+                // the pair coefficient 2/(ρ_i+ρ_j) (= 1/ρ for one phase, so Eq. 17 exactly)
+                let src = (1.0 - prm.gamma) / dt * div[i] - prm.gamma / (dt * dt) * (nd[i] - c.n0) / c.n0;
+                let b = -scale * src;
+                let mut d = 0.0;
+                let mut nlap = 0.0;
+                for &j in nl.of(i) {
+                    let j = j as usize;
+                    let r = ((ax[j] - ax[i]).powi(2) + (az[j] - az[i]).powi(2)).sqrt();
+                    let wij = weight(r, c.re_lap);
+                    if wij <= 0.0 {
+                        continue;
+                    }
+                    nlap += wij;
+                    let rj = if j < nf { rho[j] } else { rho[links[j - nf].src as usize] };
+                    let wij = wij * if prm.variable_density_ppe { 2.0 / (rho[i] + rj) } else { 1.0 / rho[i] };
+                    d += wij;
+                    // In the PPE a ghost carries its source's unknown pressure: the wall
+                    // condition ∂P/∂n = ρ(u*·n)/Δt (which holds ρ f·n at rest) already comes
+                    // from the mirrored ghost velocities in ∇·u*; adding the hydrostatic
+                    // offset here as well would count the body force twice (measured: 2.1×
+                    // hydrostatic pressure after one step). The offset is applied to the
+                    // ghost pressures of the gradient (`gather_pressure`).
+                    let m = if j < nf { j } else { links[j - nf].src as usize };
+                    if m == i {
+                        d -= wij; // own ghost: P_i cancels, only the constant remains
+                    } else if !surf[m] {
+                        mat.col.push(m as u32);
+                        mat.val.push(-wij);
+                    }
+                }
+                if air {
+                    // neighbours missing from the Laplacian's support (the air above a free
+                    // surface) count as points at P = 0, so the surface condition acts where
+                    // the liquid ends rather than only at the surface particles
+                    d += (c.n0_lap - nlap).max(0.0) / rho[i];
+                }
+                if d <= 0.0 {
+                    // no coupling at all: treat as free surface (isolated particle)
+                    mat.diag.push(1.0);
+                    w.rhs.push(0.0);
+                    mat.col.truncate(mat.start[i]);
+                    mat.val.truncate(mat.start[i]);
+                } else {
+                    mat.diag.push(d);
+                    w.rhs.push(b);
+                }
+                mat.start.push(mat.col.len());
+            }
+        }
+        w.pnew.clear();
+        w.pnew.extend_from_slice(&self.particles.p);
+        for i in 0..nf {
+            if w.surface[i] {
+                w.pnew[i] = 0.0;
+            }
+        }
+        stats.ppe = self.linear.solve(&w.mat, &w.rhs, &mut w.pnew, prm.ppe_tol, prm.ppe_max_iter);
+        for i in 0..nf {
+            // a failed solve must not poison the state: non-finite pressures become 0
+            let mut p = if w.pnew[i].is_finite() { w.pnew[i] } else { 0.0 };
+            if prm.clamp_negative_pressure && p < 0.0 {
+                p = 0.0;
+            }
+            self.particles.p[i] = p;
+        }
+        self.gather_pressure();
+
+        // ---- stage 3: pressure gradient and correction ----
+        let w = &mut self.w;
+        {
+            let (ax, az, ap, nl, rho) = (&w.ax, &w.az, &w.ap, &w.nl, &w.rho);
+            // density of every point (ghosts take their source's) for the pairwise 1/ρ
+            let mut arho: Vec<f64> = rho.clone();
+            arho.extend(w.links.iter().map(|l| rho[l.src as usize]));
+            let arho = &arho;
+            let pair = prm.variable_density_ppe;
+            par::fill(&mut w.acc, |i| {
+                let g = match prm.gradient {
+                    Gradient::Corrected => corrected_gradient(i, ax, az, ap, arho, pair, nl, c.re),
+                    _ => None,
+                };
+                // with `pair` the 1/ρ is inside the sum, else divide by ρ_i here
+                let g = g.unwrap_or_else(|| pmin_gradient(i, ax, az, ap, arho, pair, nl, c.re, c.n0));
+                [-dt * g[0], -dt * g[1]]
+            });
+        }
+        let p = &mut self.particles;
+        for i in 0..nf {
+            let (du, dw) = (w.acc[i][0], w.acc[i][1]);
+            p.u[i] = ustar[i] + du;
+            p.w[i] = wstar[i] + dw;
+            p.x[i] = xs[i] + dt * du;
+            p.z[i] = zs[i] + dt * dw;
+        }
+        w.ustar = ustar;
+        w.wstar = wstar;
+        if prm.shifting > 0.0 {
+            self.shift();
+        }
+        if prm.collision_distance > 0.0 {
+            stats.collisions = self.collide();
+        }
+        let (w, p) = (&mut self.w, &mut self.particles);
+        let _ = w;
+        stats.clamped = walls::guard(&self.geom, 0.1 * l0, &mut p.x, &mut p.z, &mut p.u, &mut p.w, prm.wall_guard);
+        self.t += dt;
+        let v = self.max_speed();
+        stats.diverged = !(v <= prm.divergence_speed) || !stats.ppe.residual.is_finite();
+        stats
+    }
+}
+
+impl Solver {
+    /// Particle shifting (see [`Params::shifting`]), from the r* neighbour list with the
+    /// final positions; surface particles keep their normal position.
+    fn shift(&mut self) {
+        let nf = self.particles.len();
+        let l0 = self.params.dx;
+        let c = self.consts;
+        let beta = self.params.shifting;
+        let (ax, az, nl, surf) = (&self.w.ax, &self.w.az, &self.w.nl, &self.w.surface);
+        let mut d: Vec<[f64; 2]> = vec![[0.0; 2]; nf];
+        par::fill(&mut d, |i| {
+            let (mut gx, mut gz) = (0.0, 0.0);
+            for &j in nl.of(i) {
+                let j = j as usize;
+                let (dx, dz) = (ax[j] - ax[i], az[j] - az[i]);
+                let r2 = dx * dx + dz * dz;
+                let wij = weight(r2.sqrt(), c.re);
+                if wij > 0.0 && r2 > 1e-24 {
+                    gx += dx / r2 * wij;
+                    gz += dz / r2 * wij;
+                }
+            }
+            let k = -beta * l0 * l0 * DIM / c.n0;
+            let (mut sx, mut sz) = (k * gx, k * gz);
+            if surf[i] {
+                // keep only the tangential part: the normal is along the asymmetry vector
+                let g = (gx * gx + gz * gz).sqrt();
+                if g > 0.0 {
+                    let (nx, nz) = (gx / g, gz / g);
+                    let sn = sx * nx + sz * nz;
+                    sx -= sn * nx;
+                    sz -= sn * nz;
+                }
+            }
+            // never more than a fifth of a spacing per step
+            let m = (sx * sx + sz * sz).sqrt();
+            if m > 0.2 * l0 {
+                sx *= 0.2 * l0 / m;
+                sz *= 0.2 * l0 / m;
+            }
+            [sx, sz]
+        });
+        let p = &mut self.particles;
+        for i in 0..nf {
+            p.x[i] += d[i][0];
+            p.z[i] += d[i][1];
+        }
+    }
+
+    /// Collision model (a stability aid outside the paper): for each pair closer than
+    /// `collision_distance·l0` that is still approaching, the normal relative velocity is
+    /// reversed with restitution e, sharing the impulse by the reduced mass (momentum is
+    /// conserved). Uses the neighbour list of r* and the final positions; Jacobi-style (all
+    /// pairs from the same velocities), so the result does not depend on the loop order.
+    fn collide(&mut self) -> usize {
+        let nf = self.particles.len();
+        let l0 = self.params.dx;
+        let rc = self.params.collision_distance * l0;
+        let e = self.params.collision_restitution;
+        let p = &self.particles;
+        let phases = &self.phases;
+        let nl = &self.w.nl;
+        let links = &self.w.links;
+        let mut dv: Vec<[f64; 3]> = vec![[0.0; 3]; nf];
+        par::fill(&mut dv, |i| {
+            let mi = phases[p.phase[i] as usize].density;
+            let (mut du, mut dw, mut hits) = (0.0, 0.0, 0.0);
+            for &j in nl.of(i) {
+                let j = j as usize;
+                // partner state: a fluid particle, or a mirrored ghost of the final positions
+                let (xj, zj, uj, wj, mj) = if j < nf {
+                    (p.x[j], p.z[j], p.u[j], p.w[j], phases[p.phase[j] as usize].density)
+                } else {
+                    let l = &links[j - nf];
+                    let s = l.src as usize;
+                    // ghost position follows its source: image = source + displacement at r*
+                    let gx = self.w.ax[j] - self.w.ax[s] + p.x[s];
+                    let gz = self.w.az[j] - self.w.az[s] + p.z[s];
+                    let _ = (gx, gz);
+                    continue; // walls are handled by the wall guard and ghost pressure
+                };
+                let (dx, dz) = (xj - p.x[i], zj - p.z[i]);
+                let r2 = dx * dx + dz * dz;
+                if r2 >= rc * rc || r2 == 0.0 {
+                    continue;
+                }
+                let r = r2.sqrt();
+                let (ex, ez) = (dx / r, dz / r);
+                let vn = (uj - p.u[i]) * ex + (wj - p.w[i]) * ez;
+                if vn < 0.0 {
+                    let k = (1.0 + e) * mj / (mi + mj) * vn;
+                    du += k * ex;
+                    dw += k * ez;
+                    hits += 1.0;
+                }
+            }
+            [du, dw, hits]
+        });
+        let mut pairs = 0.0;
+        let p = &mut self.particles;
+        for i in 0..nf {
+            p.u[i] += dv[i][0];
+            p.w[i] += dv[i][1];
+            p.x[i] += self.last_dt * dv[i][0];
+            p.z[i] += self.last_dt * dv[i][1];
+            pairs += dv[i][2];
+        }
+        (pairs / 2.0) as usize
+    }
+}
+
+/// The 1/ρ of a pair: 2/(ρ_i+ρ_j) in the variable-density form (consistent with the PPE's
+/// Laplacian), else 1/ρ_i (the paper's −∇P/ρ_i).
+#[inline(always)]
+fn inv_rho(arho: &[f64], i: usize, j: usize, pair: bool) -> f64 {
+    if pair {
+        2.0 / (arho[i] + arho[j])
+    } else {
+        1.0 / arho[i]
+    }
+}
+
+/// Eq. 5 as printed: `(d/n⁰) Σ (P_j − P_i,min) r_ij/r_ij² W`, P_min over the neighbours
+/// within r_e and the particle itself.
+#[allow(clippy::too_many_arguments)]
+fn pmin_gradient(i: usize, ax: &[f64], az: &[f64], ap: &[f64], arho: &[f64], pair: bool, nl: &NeighbourList, re: f64, n0: f64) -> [f64; 2] {
+    let mut pmin = ap[i];
+    for &j in nl.of(i) {
+        let j = j as usize;
+        if (ax[j] - ax[i]).powi(2) + (az[j] - az[i]).powi(2) < re * re {
+            pmin = pmin.min(ap[j]);
+        }
+    }
+    let (mut gx, mut gz) = (0.0, 0.0);
+    for &j in nl.of(i) {
+        let j = j as usize;
+        let (dx, dz) = (ax[j] - ax[i], az[j] - az[i]);
+        let r2 = dx * dx + dz * dz;
+        let wij = weight(r2.sqrt(), re);
+        if wij > 0.0 && r2 > 1e-24 {
+            let f = (ap[j] - pmin) / r2 * wij * inv_rho(arho, i, j, pair);
+            gx += f * dx;
+            gz += f * dz;
+        }
+    }
+    [DIM / n0 * gx, DIM / n0 * gz]
+}
+
+/// First-order corrected gradient `C_i⁻¹ Σ (P_j − P_i) r_ij/r_ij² W`,
+/// `C_i = Σ r_ij⊗r_ij/r_ij² W` (the d/n⁰ factors cancel). Exact for linear fields on any
+/// arrangement, so the hydrostatic balance does not depend on particle disorder. `None` when
+/// the neighbourhood is degenerate (C_i near singular).
+#[allow(clippy::too_many_arguments)]
+fn corrected_gradient(i: usize, ax: &[f64], az: &[f64], ap: &[f64], arho: &[f64], pair: bool, nl: &NeighbourList, re: f64) -> Option<[f64; 2]> {
+    let (mut axx, mut axz, mut azz, mut bx, mut bz) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for &j in nl.of(i) {
+        let j = j as usize;
+        let (dx, dz) = (ax[j] - ax[i], az[j] - az[i]);
+        let r2 = dx * dx + dz * dz;
+        let wij = weight(r2.sqrt(), re);
+        if wij > 0.0 && r2 > 1e-24 {
+            let q = wij / r2;
+            axx += dx * dx * q;
+            axz += dx * dz * q;
+            azz += dz * dz * q;
+            let f = (ap[j] - ap[i]) * q * inv_rho(arho, i, j, pair);
+            bx += f * dx;
+            bz += f * dz;
+        }
+    }
+    let det = axx * azz - axz * axz;
+    if det > 1e-6 * (axx + azz).powi(2) {
+        Some([(azz * bx - axz * bz) / det, (axx * bz - axz * bx) / det])
+    } else {
+        None
+    }
+}
+
+/// CCSF force per unit volume on fluid particle `i` (Eqs. 10–16), summed over the
+/// interfaces its phase belongs to.
+#[allow(clippy::too_many_arguments)]
+fn tension_force(i: usize, ax: &[f64], az: &[f64], aph: &[u8], nl: &NeighbourList, interfaces: &[Interface], rs: f64, l0: f64) -> [f64; 2] {
+    let pi = aph[i];
+    let a = 18.0 / (rs * rs);
+    let mut out = [0.0; 2];
+    for itf in interfaces {
+        if itf.sigma == 0.0 {
+            continue;
+        }
+        let other = match itf.upper {
+            None if itf.lower == pi => None,
+            Some(up) if up == pi => Some(itf.lower),
+            Some(up) if itf.lower == pi => Some(up),
+            _ => continue,
+        };
+        let (mut num, mut den) = (tension::Moments::default(), tension::Moments::default());
+        let g0 = gauss(0.0, rs);
+        den.add(g0, 0.0, 0.0, a);
+        let mut touches = false;
+        for &j in nl.of(i) {
+            let j = j as usize;
+            let (xi, ze) = (ax[i] - ax[j], az[i] - az[j]);
+            let g = gauss(xi * xi + ze * ze, rs);
+            if g == 0.0 {
+                continue;
+            }
+            match other {
+                None => den.add(g, xi, ze, a),
+                Some(q) => {
+                    if aph[j] == q {
+                        num.add(g, xi, ze, a);
+                        den.add(g, xi, ze, a);
+                        touches = true;
+                    } else if aph[j] == pi {
+                        den.add(g, xi, ze, a);
+                    }
+                }
+            }
+        }
+        let d = match other {
+            // void fraction f = 1 − l0² Σ G: derivatives are −l0² times those of Σ G
+            None => {
+                let s = l0 * l0;
+                [1.0 - s * den.s, -s * den.sx, -s * den.sz, -s * den.sxx, -s * den.sxz, -s * den.szz]
+            }
+            Some(_) if touches => tension::quotient(&num, &den),
+            Some(_) => continue,
+        };
+        if other.is_none() && d[0] < 0.02 {
+            continue; // full support: not at the free surface
+        }
+        if let Some(k) = tension::curvature(&d, 0.2 / rs) {
+            let k = k.clamp(-1.0 / l0, 1.0 / l0); // curvature beyond 1/l0 is not resolved
+            out[0] += itf.sigma * k * d[1];
+            out[1] += itf.sigma * k * d[2];
+        }
+    }
+    out
+}

@@ -1,0 +1,158 @@
+//! Linear algebra for the pressure Poisson equation (paper Eq. 17): a sparse symmetric matrix
+//! with its diagonal stored apart, and a Jacobi-preconditioned conjugate-gradient solver
+//! behind the [`LinearSolver`] trait (as in MPS-Basic, so another solver can be swapped in).
+
+use super::par;
+
+/// Symmetric sparse matrix: `diag` plus off-diagonal entries in compressed rows. Duplicate
+/// column entries in a row are allowed (they add up), which lets a row gather a neighbour and
+/// that neighbour's wall ghosts without merging.
+#[derive(Clone, Debug, Default)]
+pub struct SparseSym {
+    pub diag: Vec<f64>,
+    pub start: Vec<usize>,
+    pub col: Vec<u32>,
+    pub val: Vec<f64>,
+}
+
+impl SparseSym {
+    pub fn n(&self) -> usize {
+        self.diag.len()
+    }
+
+    /// y = A x
+    pub fn matvec(&self, x: &[f64], y: &mut [f64]) {
+        par::fill(y, |i| {
+            let mut s = self.diag[i] * x[i];
+            for k in self.start[i]..self.start[i + 1] {
+                s += self.val[k] * x[self.col[k] as usize];
+            }
+            s
+        });
+    }
+}
+
+/// Outcome of one linear solve.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SolveStats {
+    pub iterations: usize,
+    /// ‖b − A x‖ / ‖b‖ at exit.
+    pub residual: f64,
+    pub converged: bool,
+}
+
+/// A solver for `A x = b` with `x` holding the initial guess on entry (warm start).
+pub trait LinearSolver: Send + Sync {
+    fn solve(&mut self, a: &SparseSym, b: &[f64], x: &mut [f64], rel_tol: f64, max_iter: usize) -> SolveStats;
+}
+
+/// Conjugate gradients with the Jacobi (diagonal) preconditioner. Work vectors are kept
+/// between calls.
+#[derive(Default)]
+pub struct JacobiCg {
+    r: Vec<f64>,
+    z: Vec<f64>,
+    p: Vec<f64>,
+    q: Vec<f64>,
+    inv_d: Vec<f64>,
+}
+
+impl LinearSolver for JacobiCg {
+    fn solve(&mut self, a: &SparseSym, b: &[f64], x: &mut [f64], rel_tol: f64, max_iter: usize) -> SolveStats {
+        let n = a.n();
+        for v in [&mut self.r, &mut self.z, &mut self.p, &mut self.q, &mut self.inv_d] {
+            v.resize(n, 0.0);
+        }
+        par::fill(&mut self.inv_d, |i| if a.diag[i] != 0.0 { 1.0 / a.diag[i] } else { 1.0 });
+        let bnorm = par::sum(n, |i| b[i] * b[i]).sqrt();
+        if bnorm == 0.0 {
+            x.iter_mut().for_each(|v| *v = 0.0);
+            return SolveStats { iterations: 0, residual: 0.0, converged: true };
+        }
+        a.matvec(x, &mut self.q);
+        {
+            let q = &self.q;
+            par::fill(&mut self.r, |i| b[i] - q[i]);
+        }
+        let mut rnorm = par::sum(n, |i| self.r[i] * self.r[i]).sqrt();
+        let mut it = 0;
+        if rnorm / bnorm <= rel_tol {
+            return SolveStats { iterations: 0, residual: rnorm / bnorm, converged: true };
+        }
+        {
+            let (r, d) = (&self.r, &self.inv_d);
+            par::fill(&mut self.z, |i| r[i] * d[i]);
+        }
+        self.p.copy_from_slice(&self.z);
+        let mut rz = par::sum(n, |i| self.r[i] * self.z[i]);
+        while it < max_iter {
+            it += 1;
+            a.matvec(&self.p, &mut self.q);
+            let pq = par::sum(n, |i| self.p[i] * self.q[i]);
+            if pq <= 0.0 || !pq.is_finite() {
+                break; // lost positive definiteness (should not happen); keep the best x
+            }
+            let alpha = rz / pq;
+            {
+                let (p, q) = (&self.p, &self.q);
+                par::for_each2(x, &mut self.r, |i, xi, ri| {
+                    *xi += alpha * p[i];
+                    *ri -= alpha * q[i];
+                });
+            }
+            rnorm = par::sum(n, |i| self.r[i] * self.r[i]).sqrt();
+            if rnorm / bnorm <= rel_tol {
+                break;
+            }
+            {
+                let (r, d) = (&self.r, &self.inv_d);
+                par::fill(&mut self.z, |i| r[i] * d[i]);
+            }
+            let rz_new = par::sum(n, |i| self.r[i] * self.z[i]);
+            let beta = rz_new / rz;
+            rz = rz_new;
+            par::for_each2(&mut self.p, &mut self.z, |_, pi, zi| *pi = *zi + beta * *pi);
+        }
+        let res = rnorm / bnorm;
+        SolveStats { iterations: it, residual: res, converged: res <= rel_tol }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 1-D Dirichlet Laplacian, a classic SPD test matrix.
+    fn lap1d(n: usize) -> SparseSym {
+        let mut a = SparseSym { diag: vec![2.0; n], start: vec![0], ..Default::default() };
+        for i in 0..n {
+            if i > 0 {
+                a.col.push((i - 1) as u32);
+                a.val.push(-1.0);
+            }
+            if i + 1 < n {
+                a.col.push((i + 1) as u32);
+                a.val.push(-1.0);
+            }
+            a.start.push(a.col.len());
+        }
+        a
+    }
+
+    #[test]
+    fn cg_solves_laplacian() {
+        let n = 200;
+        let a = lap1d(n);
+        let xs: Vec<f64> = (0..n).map(|i| (i as f64 * 0.1).sin()).collect();
+        let mut b = vec![0.0; n];
+        a.matvec(&xs, &mut b);
+        let mut x = vec![0.0; n];
+        let st = JacobiCg::default().solve(&a, &b, &mut x, 1e-12, 1000);
+        assert!(st.converged, "{st:?}");
+        let err = xs.iter().zip(&x).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
+        assert!(err < 1e-8, "{err}");
+        // a warm start at the solution needs no iteration
+        let st2 = JacobiCg::default().solve(&a, &b, &mut x, 1e-9, 1000);
+        assert_eq!(st2.iterations, 0);
+    }
+}

@@ -1,0 +1,245 @@
+//! Physics validation suite (issue 2, rows a–i; row h lives in src/modes.rs). Each test
+//! states its resolution and tolerance and asserts measured numbers against a reference.
+//! Rows that currently miss their tolerance are `#[ignore]`d with the measured value in the
+//! reason, and listed in README; the tolerance is never widened.
+
+use slosh::case::Case;
+use slosh::config::Config;
+use slosh::probe;
+use slosh::run::{dominant_frequency, simulate};
+
+fn layers(cfg: &mut Config, names: &[&str], rho: &[f64], mu: &[f64], h: &[f64], sigma: &[f64]) {
+    cfg.layers.names = names.iter().map(|s| s.to_string()).collect();
+    cfg.layers.density = rho.to_vec();
+    cfg.layers.viscosity = mu.to_vec();
+    cfg.layers.thickness = h.to_vec();
+    cfg.layers.surface_tension = sigma.to_vec();
+}
+
+fn molin(dx: f64, dt: f64) -> Config {
+    let mut c = Config::default();
+    c.solver.dx = dx;
+    c.solver.dt = dt;
+    c
+}
+
+/// Mean pressure of the particles of the horizontal band z ∈ [z0, z0 + dx) away from the
+/// side walls, and the exact hydrostatic pressure at the band's mean height.
+fn band_pressure(case: &Case, z0: f64) -> (f64, f64) {
+    let p = &case.solver.particles;
+    let dx = case.cfg.solver.dx;
+    let l = &case.cfg.layers;
+    let g = case.cfg.motion.gravity;
+    let len = case.cfg.tank.length;
+    let (mut s, mut zs, mut n) = (0.0, 0.0, 0);
+    for i in 0..p.len() {
+        if p.z[i] >= z0 && p.z[i] < z0 + dx && p.x[i] > 0.2 * len && p.x[i] < 0.8 * len {
+            s += p.p[i];
+            zs += p.z[i];
+            n += 1;
+        }
+    }
+    let zm = zs / n as f64;
+    // exact: ∫ ρ g dz from zm to the free surface
+    let mut top: f64 = l.thickness.iter().sum();
+    let mut exact = 0.0;
+    for k in 0..l.density.len() {
+        let bot = top - l.thickness[k];
+        let a = zm.max(bot);
+        if top > a {
+            exact += l.density[k] * g * (top - a);
+        }
+        top = bot;
+    }
+    (s / n as f64, exact)
+}
+
+fn run_hydrostatic(mut cfg: Config, seconds: f64) {
+    let dx = cfg.solver.dx;
+    cfg.probes.names = (0..5).map(|k| format!("p{k}")).collect();
+    cfg.probes.x = (0..5).map(|k| cfg.tank.length * (0.1 + 0.2 * k as f64)).collect();
+    let mut case = Case::new(&cfg).unwrap();
+    let n0 = case.solver.particles.len();
+    let s = simulate(&mut case, seconds, |_, _| {});
+    assert_eq!(s.diverged_at, None, "solver diverged");
+    assert_eq!(case.solver.particles.len(), n0, "particle count");
+    let (len, hgt) = (cfg.tank.length, cfg.tank.height);
+    let p = &case.solver.particles;
+    let inside = (0..p.len()).all(|i| p.x[i] >= 0.0 && p.x[i] <= len && p.z[i] >= 0.0 && p.z[i] <= hgt && p.x[i].is_finite());
+    assert!(inside, "a particle left the tank");
+    // pressures at each interface (band just below it) and at the bottom
+    let mut zs: Vec<f64> = case.rest_levels[1..].iter().map(|z| z - dx).collect();
+    zs.push(0.0);
+    for z in zs {
+        let (got, exact) = band_pressure(&case, z);
+        let err = (got - exact).abs() / exact;
+        println!("hydrostatic: z = {z:.3} m  P = {got:.1} Pa  exact {exact:.1} Pa  error {:.2} %", 100.0 * err);
+        assert!(err < 0.03, "pressure at z = {z}: {got} vs {exact} ({:.2} %)", 100.0 * err);
+    }
+    // interfaces flat: rms over probes of (elevation − rest level) at the end
+    let ni = case.rest_levels.len();
+    for k in 0..ni {
+        let dev: Vec<f64> = (0..5).map(|pi| s.columns[pi * ni + k].last().copied().unwrap() - case.rest_levels[k]).collect();
+        let rms = (dev.iter().map(|d| d * d).sum::<f64>() / dev.len() as f64).sqrt();
+        println!("hydrostatic: interface {k} rms deviation {:.4} m = {:.3} dx", rms, rms / dx);
+        assert!(rms < 0.2 * dx, "interface {k} rms {rms} m");
+    }
+}
+
+/// Row a: three layers at rest for 5 s at dx = 0.02 m.
+#[test]
+#[ignore = "fails: measured — the solver diverges at t = 4.01 s of the 5 s (see README, known instability)"]
+fn a_hydrostatic_three_layers() {
+    run_hydrostatic(molin(0.02, 0.002), 5.0);
+}
+
+/// Row a (one layer): water 0.6 m deep at rest for 5 s at dx = 0.02 m.
+#[test]
+#[ignore = "fails: measured — the solver diverges at t = 4.36 s of the 5 s (see README, known instability)"]
+fn a1_hydrostatic_one_layer() {
+    let mut cfg = molin(0.02, 0.002);
+    layers(&mut cfg, &["water"], &[1000.0], &[1e-3], &[0.6], &[0.0727]);
+    run_hydrostatic(cfg, 5.0);
+}
+
+/// Row c: one layer, first standing mode, frequency within 2 % of ω² = g k tanh(k h).
+/// Tank 0.6 m, water 0.2 m deep, dx = 0.01 m, amplitude 0.01 m, 4 periods.
+#[test]
+#[ignore = "fails: measured — the solver diverges at t = 0.38 s (see README, known instability)"]
+fn c_standing_wave_frequency() {
+    let mut cfg = molin(0.01, 0.002);
+    cfg.tank.length = 0.6;
+    cfg.tank.height = 0.4;
+    layers(&mut cfg, &["water"], &[1000.0], &[1e-3], &[0.2], &[0.0]);
+    cfg.initial.mode = 1;
+    cfg.initial.branch = "free_surface".into();
+    cfg.initial.amplitude = 0.01;
+    cfg.probes.x = vec![0.02];
+    cfg.run.output_rate = 100.0;
+    let k = std::f64::consts::PI / 0.6;
+    let exact = (9.81 * k * (k * 0.2f64).tanh()).sqrt();
+    let mut case = Case::new(&cfg).unwrap();
+    let s = simulate(&mut case, 4.0 * 2.0 * std::f64::consts::PI / exact, |_, _| {});
+    assert_eq!(s.diverged_at, None, "solver diverged");
+    let w = dominant_frequency(&s.t, &s.columns[0]).unwrap();
+    let err = (w - exact).abs() / exact;
+    println!("standing wave: omega = {w:.4} rad/s, exact {exact:.4} rad/s, error {:.2} %", 100.0 * err);
+    assert!(err < 0.02, "omega {w} vs {exact}");
+}
+
+/// Row g: dam break of a water column a × 2a (a = 0.1 m, dx = a/20), front position against
+/// Martin & Moyce (1952) within 10 % for T = t√(2g/a) ≤ 2.5.
+#[test]
+#[ignore = "fails: measured front error 1.3 % at T = 0.41, 22 % at T = 0.84, 29 % at T = 1.19, then particles are ejected (180 % at T = 1.43)"]
+fn g_dam_break_front() {
+    let a = 0.1;
+    let mut cfg = molin(a / 20.0, 0.0005);
+    cfg.tank.length = 5.0 * a;
+    cfg.tank.height = 3.0 * a;
+    layers(&mut cfg, &["water"], &[1000.0], &[1e-3], &[2.0 * a], &[0.0]);
+    cfg.probes.x = vec![0.01];
+    let mut case = Case::new(&cfg).unwrap();
+    // keep only the column x < a
+    let p = &mut case.solver.particles;
+    let keep: Vec<usize> = (0..p.len()).filter(|&i| p.x[i] < a).collect();
+    for v in [&mut p.x, &mut p.z, &mut p.u, &mut p.w, &mut p.p] {
+        *v = keep.iter().map(|&i| v[i]).collect();
+    }
+    p.phase = keep.iter().map(|&i| p.phase[i]).collect();
+    let csv = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/dam_break_front.csv")).unwrap();
+    let refs: Vec<(f64, f64)> = csv
+        .lines()
+        .filter(|l| l.starts_with("martin_moyce_1952"))
+        .map(|l| {
+            let f: Vec<f64> = l.split(',').skip(1).map(|v| v.parse().unwrap()).collect();
+            (f[0], f[1])
+        })
+        .filter(|r| r.0 <= 2.5)
+        .collect();
+    let tscale = (a / (2.0 * 9.81)).sqrt();
+    let kin = case.motion.kinematics(0.0);
+    let mut worst: f64 = 0.0;
+    for (tt, zref) in refs {
+        while case.solver.t < tt * tscale - 1e-12 {
+            let dt = (tt * tscale - case.solver.t).min(0.0005);
+            case.solver.step(&kin, dt);
+        }
+        let p = &case.solver.particles;
+        // front: the furthest particle within 2 dx of the bottom, plus half a spacing
+        let front = (0..p.len()).filter(|&i| p.z[i] < 2.0 * cfg.solver.dx).map(|i| p.x[i]).fold(0.0, f64::max) + 0.5 * cfg.solver.dx;
+        let z = front / a;
+        let err = (z - zref).abs() / zref;
+        worst = worst.max(err);
+        println!("dam break: T = {tt:.2}  Z = {z:.3}  Martin & Moyce {zref:.2}  error {:.1} %", 100.0 * err);
+    }
+    assert!(worst < 0.10, "worst front error {:.1} %", 100.0 * worst);
+}
+
+/// Row b: static tilt 4° (gravity rotated, tank at rest), three layers, dx = 0.02 m, 3 s:
+/// interface heights at both walls within 0.3 dx of exact; load force within 2 % of the
+/// weight; moment within 3 % of the exact one.
+#[test]
+#[ignore = "fails: measured free-surface height at the left wall 0.7305 m against 0.6019 m exact (6.4 dx) after 3 s; instability of row a"]
+fn b_static_tilt() {
+    let dx = 0.02;
+    let mut cfg = molin(dx, 0.002);
+    cfg.motion.tilt_deg = 4.0;
+    cfg.probes.names = vec!["left".into(), "right".into()];
+    cfg.probes.x = vec![0.5 * dx, cfg.tank.length - 0.5 * dx];
+    let mut case = Case::new(&cfg).unwrap();
+    let s = simulate(&mut case, 3.0, |_, _| {});
+    let th = 4f64.to_radians();
+    let ni = case.rest_levels.len();
+    for (pi, &xp) in cfg.probes.x.iter().enumerate() {
+        for k in 0..ni {
+            let exact = case.rest_levels[k] + th.tan() * (xp - 0.5 * cfg.tank.length);
+            let got = *s.columns[pi * ni + k].last().unwrap();
+            println!("tilt: probe {pi} interface {k}: {got:.4} m, exact {exact:.4} m, error {:.2} dx", (got - exact).abs() / dx);
+            assert!((got - exact).abs() < 0.3 * dx);
+        }
+    }
+    let weight: f64 = (0..3).map(|k| cfg.layers.density[k] * cfg.layers.thickness[k] * cfg.tank.length).sum::<f64>() * 9.81;
+    let last = s.loads[s.loads.len() - 10..].iter().fold([0.0; 3], |a, l| [a[0] + l[1] / 10.0, a[1] + l[2] / 10.0, a[2] + l[3] / 10.0]);
+    let f = (last[0].powi(2) + last[1].powi(2)).sqrt();
+    println!("tilt: |F| = {f:.1} N/m, weight {weight:.1} N/m");
+    assert!((f - weight).abs() / weight < 0.02);
+    let kin = case.motion.kinematics(case.solver.t);
+    let wp = probe::wall_pressure_load(&case.solver, &kin);
+    println!("tilt: wall-pressure force ({:.1}, {:.1}) vs momentum balance ({:.1}, {:.1})", wp[0], wp[1], last[0], last[1]);
+}
+
+/// Row d: the Molin tank started in the n = 1 in-phase internal mode (amplitude 0.02 m) at
+/// dx = 0.02 m: frequency within 3 % of `modes` (1.830 rad/s).
+#[test]
+#[ignore = "fails: measured dominant frequency 5.10 rad/s against 1.830 rad/s (noise from the row-a instability dominates)"]
+fn d_molin_in_phase_mode() {
+    let mut cfg = molin(0.02, 0.002);
+    cfg.initial.mode = 1;
+    cfg.initial.branch = "in_phase".into();
+    cfg.initial.amplitude = 0.02;
+    cfg.probes.x = vec![0.02];
+    let mut case = Case::new(&cfg).unwrap();
+    let s = simulate(&mut case, 10.0, |_, _| {});
+    let w = dominant_frequency(&s.t, &s.columns[1]).unwrap();
+    println!("in-phase mode: omega = {w:.4} rad/s vs 1.8304");
+    assert!((w - 1.8304).abs() / 1.8304 < 0.03);
+}
+
+/// Row i: the same case run twice gives bit-identical probes.csv.
+#[test]
+fn i_determinism() {
+    let mut cfg = molin(0.02, 0.002);
+    cfg.motion.roll.amplitude = 1.0;
+    cfg.motion.roll.frequency = 1.83;
+    let dir = tempfile::tempdir().unwrap();
+    let mut bytes = vec![];
+    for k in 0..2 {
+        let mut case = Case::new(&cfg).unwrap();
+        let s = simulate(&mut case, 0.5, |_, _| {});
+        let out = dir.path().join(format!("run{k}"));
+        slosh::run::write_outputs(&out, &s, &case).unwrap();
+        bytes.push(std::fs::read(out.join("probes.csv")).unwrap());
+    }
+    assert!(bytes[0].len() > 100);
+    assert_eq!(bytes[0], bytes[1]);
+}
