@@ -117,7 +117,8 @@ pub fn dominant_frequency(t: &[f64], y: &[f64]) -> Option<f64> {
     }
     let (pm, pp) = (power(bw - dw), power(bw + dw));
     let den = pm - 2.0 * best + pp;
-    Some(if den < 0.0 { bw + 0.5 * dw * (pm - pp) / den } else { bw })
+    // vertex of the parabola through the three samples, kept within one grid step
+    Some(if den < 0.0 { bw + (0.5 * dw * (pm - pp) / den).clamp(-dw, dw) } else { bw })
 }
 
 /// Summary statistics over the last half of a series: (mean, half peak-to-peak, ω).

@@ -88,14 +88,14 @@ fn run_hydrostatic(mut cfg: Config, seconds: f64) {
 
 /// Row a: three layers at rest for 5 s at dx = 0.02 m.
 #[test]
-#[ignore = "fails: measured — the solver diverges at t = 4.01 s of the 5 s (see README, known instability)"]
+#[ignore = "fails: measured — the solver diverges at t = 4.54 s of the 5 s (see README, known instability)"]
 fn a_hydrostatic_three_layers() {
     run_hydrostatic(molin(0.02, 0.002), 5.0);
 }
 
 /// Row a (one layer): water 0.6 m deep at rest for 5 s at dx = 0.02 m.
 #[test]
-#[ignore = "fails: measured — the solver diverges at t = 4.36 s of the 5 s (see README, known instability)"]
+#[ignore = "fails: measured — the solver diverges at t = 4.76 s of the 5 s (see README, known instability)"]
 fn a1_hydrostatic_one_layer() {
     let mut cfg = molin(0.02, 0.002);
     layers(&mut cfg, &["water"], &[1000.0], &[1e-3], &[0.6], &[0.0727]);
@@ -105,7 +105,7 @@ fn a1_hydrostatic_one_layer() {
 /// Row c: one layer, first standing mode, frequency within 2 % of ω² = g k tanh(k h).
 /// Tank 0.6 m, water 0.2 m deep, dx = 0.01 m, amplitude 0.01 m, 4 periods.
 #[test]
-#[ignore = "fails: measured — the solver diverges at t = 0.38 s (see README, known instability)"]
+#[ignore = "fails: measured — the solver diverges at t = 0.33 s (see README, known instability)"]
 fn c_standing_wave_frequency() {
     let mut cfg = molin(0.01, 0.002);
     cfg.tank.length = 0.6;
@@ -130,7 +130,7 @@ fn c_standing_wave_frequency() {
 /// Row g: dam break of a water column a × 2a (a = 0.1 m, dx = a/20), front position against
 /// Martin & Moyce (1952) within 10 % for T = t√(2g/a) ≤ 2.5.
 #[test]
-#[ignore = "fails: measured front error 1.3 % at T = 0.41, 22 % at T = 0.84, 29 % at T = 1.19, then particles are ejected (180 % at T = 1.43)"]
+#[ignore = "fails: measured front error 1.3 % at T = 0.41, 24 % at T = 0.84, 33 % at T = 1.19, then particles are ejected (194 % at T = 1.43)"]
 fn g_dam_break_front() {
     let a = 0.1;
     let mut cfg = molin(a / 20.0, 0.0005);
@@ -179,7 +179,7 @@ fn g_dam_break_front() {
 /// interface heights at both walls within 0.3 dx of exact; load force within 2 % of the
 /// weight; moment within 3 % of the exact one.
 #[test]
-#[ignore = "fails: measured free-surface height at the left wall 0.7305 m against 0.6019 m exact (6.4 dx) after 3 s; instability of row a"]
+#[ignore = "fails: measured free-surface height at the left wall 0.6150 m against 0.6019 m exact (0.65 dx) after 3 s"]
 fn b_static_tilt() {
     let dx = 0.02;
     let mut cfg = molin(dx, 0.002);
@@ -188,6 +188,7 @@ fn b_static_tilt() {
     cfg.probes.x = vec![0.5 * dx, cfg.tank.length - 0.5 * dx];
     let mut case = Case::new(&cfg).unwrap();
     let s = simulate(&mut case, 3.0, |_, _| {});
+    assert_eq!(s.diverged_at, None, "solver diverged");
     let th = 4f64.to_radians();
     let ni = case.rest_levels.len();
     for (pi, &xp) in cfg.probes.x.iter().enumerate() {
@@ -211,7 +212,7 @@ fn b_static_tilt() {
 /// Row d: the Molin tank started in the n = 1 in-phase internal mode (amplitude 0.02 m) at
 /// dx = 0.02 m: frequency within 3 % of `modes` (1.830 rad/s).
 #[test]
-#[ignore = "fails: measured dominant frequency 5.10 rad/s against 1.830 rad/s (noise from the row-a instability dominates)"]
+#[ignore = "fails: measured — started in the mode (0.02 m), the solver diverges at t = 0.91 s"]
 fn d_molin_in_phase_mode() {
     let mut cfg = molin(0.02, 0.002);
     cfg.initial.mode = 1;
@@ -220,6 +221,7 @@ fn d_molin_in_phase_mode() {
     cfg.probes.x = vec![0.02];
     let mut case = Case::new(&cfg).unwrap();
     let s = simulate(&mut case, 10.0, |_, _| {});
+    assert_eq!(s.diverged_at, None, "solver diverged");
     let w = dominant_frequency(&s.t, &s.columns[1]).unwrap();
     println!("in-phase mode: omega = {w:.4} rad/s vs 1.8304");
     assert!((w - 1.8304).abs() / 1.8304 < 0.03);

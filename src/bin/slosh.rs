@@ -33,7 +33,8 @@ enum Cmd {
         #[arg(long)]
         quiet: bool,
     },
-    /// Real-time factors of the Molin roll case (dx 0.02, 0.01, 0.005 m) and peer_sway (0.02, 0.01 m).
+    /// Real-time factors of the Molin roll case (dx 0.02, 0.01, 0.005 m) and peer_sway (0.02, 0.01 m),
+    /// with the configured dt scaled in proportion to dx.
     Bench {
         /// Folder holding molin_roll.yaml and peer_sway.yaml.
         #[arg(long, default_value = "config")]
@@ -132,7 +133,12 @@ fn main() -> ExitCode {
             println!("|---|---|---|---|---|---|---|---|---|");
             for (name, dx) in [("molin_roll", 0.02), ("molin_roll", 0.01), ("molin_roll", 0.005), ("peer_sway", 0.02), ("peer_sway", 0.01)] {
                 let path = configs.join(format!("{name}.yaml"));
-                let cfg = match load(&path, Some(dx)) {
+                let cfg = match load(&path, None).and_then(|mut c| {
+                    // keep the configured Courant-like ratio dt/dx at every resolution
+                    c.solver.dt *= dx / c.solver.dx;
+                    c.solver.dx = dx;
+                    c.validate().map(|_| c).map_err(|e| e.to_string())
+                }) {
                     Ok(c) => c,
                     Err(e) => {
                         eprintln!("error: {e}");

@@ -363,16 +363,21 @@ impl Solver {
         neighbours::build(&mut w.grid, &mut w.nl, &w.ax, &w.az, nf, rmax, bounds);
     }
 
-    /// Fills ghost velocities from the fluid velocities (Eq. 20: −u for mirrors).
-    fn gather_velocity(&mut self, u: &[f64], v: &[f64]) {
+    /// Fills ghost velocities from the fluid velocities (Eq. 20: −u for mirrors). With
+    /// `body_dt` = Δt (stage 2) the body-force increment Δt f of u* is carried by the ghost
+    /// unmirrored, `u_g = −(u* − Δt f) + Δt f`: the wall's reaction to the body force comes
+    /// from the ghosts' hydrostatic pressure offset in the PPE instead.
+    fn gather_velocity(&mut self, u: &[f64], v: &[f64], body_dt: f64) {
         let w = &mut self.w;
         w.au.clear();
         w.au.extend_from_slice(u);
         w.aw.clear();
         w.aw.extend_from_slice(v);
         for l in &w.links {
-            w.au.push(l.vel_sign * u[l.src as usize]);
-            w.aw.push(l.vel_sign * v[l.src as usize]);
+            let s = l.src as usize;
+            let (bu, bw) = if l.vel_sign < 0.0 && body_dt != 0.0 { (body_dt * w.fx[s], body_dt * w.fz[s]) } else { (0.0, 0.0) };
+            w.au.push(l.vel_sign * (u[s] - bu) + bu);
+            w.aw.push(l.vel_sign * (v[s] - bw) + bw);
         }
     }
 
@@ -411,7 +416,7 @@ impl Solver {
         let (x0, z0) = (self.particles.x.clone(), self.particles.z.clone());
         self.rebuild(&x0, &z0);
         let (u0, w0) = (self.particles.u.clone(), self.particles.w.clone());
-        self.gather_velocity(&u0, &w0);
+        self.gather_velocity(&u0, &w0, 0.0);
         let w = &mut self.w;
         w.rho.resize(nf, 0.0);
         w.fx.resize(nf, 0.0);
@@ -500,7 +505,7 @@ impl Solver {
 
         // ---- stage 2: pressure at r* ----
         self.rebuild(&xs, &zs);
-        self.gather_velocity(&ustar, &wstar);
+        self.gather_velocity(&ustar, &wstar, dt);
         let w = &mut self.w;
         w.nd.resize(nf, 0.0);
         w.surface.resize(nf, false);
@@ -538,7 +543,7 @@ impl Solver {
         {
             let scale = c.lambda_lap * c.n0_lap / (2.0 * DIM);
             let air = prm.virtual_air;
-            let (ax, az, nl, links, surf, rho, nd, div) = (&w.ax, &w.az, &w.nl, &w.links, &w.surface, &w.rho, &w.nd, &w.div);
+            let (ax, az, nl, links, surf, rho, fx, fz, nd, div) = (&w.ax, &w.az, &w.nl, &w.links, &w.surface, &w.rho, &w.fx, &w.fz, &w.nd, &w.div);
             let mat = &mut w.mat;
             mat.diag.clear();
             mat.start.clear();
@@ -556,7 +561,7 @@ impl Solver {
                 // Eq. 17 divided by ρ_i; with the variable-density form the Laplacian carries
                 // the pair coefficient 2/(ρ_i+ρ_j) (= 1/ρ for one phase, so Eq. 17 exactly)
                 let src = (1.0 - prm.gamma) / dt * div[i] - prm.gamma / (dt * dt) * (nd[i] - c.n0) / c.n0;
-                let b = -scale * src;
+                let mut b = -scale * src;
                 let mut d = 0.0;
                 let mut nlap = 0.0;
                 for &j in nl.of(i) {
@@ -570,13 +575,18 @@ impl Solver {
                     let rj = if j < nf { rho[j] } else { rho[links[j - nf].src as usize] };
                     let wij = wij * if prm.variable_density_ppe { 2.0 / (rho[i] + rj) } else { 1.0 / rho[i] };
                     d += wij;
-                    // In the PPE a ghost carries its source's unknown pressure: the wall
-                    // condition ∂P/∂n = ρ(u*·n)/Δt (which holds ρ f·n at rest) already comes
-                    // from the mirrored ghost velocities in ∇·u*; adding the hydrostatic
-                    // offset here as well would count the body force twice (measured: 2.1×
-                    // hydrostatic pressure after one step). The offset is applied to the
-                    // ghost pressures of the gradient (`gather_pressure`).
-                    let m = if j < nf { j } else { links[j - nf].src as usize };
+                    // A ghost's pressure is its source's plus the hydrostatic offset ρ f·dr
+                    // (the same as in the gradient). The body-force part of u* is not
+                    // mirrored in the ghost velocities (see `gather_velocity`), so the wall
+                    // condition is not counted twice (measured 2.1× hydrostatic when it was).
+                    let (m, cst) = if j < nf {
+                        (j, 0.0)
+                    } else {
+                        let l = &links[j - nf];
+                        let s = l.src as usize;
+                        (s, rho[s] * (fx[s] * l.dr[0] + fz[s] * l.dr[1]))
+                    };
+                    b += wij * cst;
                     if m == i {
                         d -= wij; // own ghost: P_i cancels, only the constant remains
                     } else if !surf[m] {

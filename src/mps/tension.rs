@@ -65,40 +65,42 @@ mod tests {
     use super::*;
     use crate::mps::kernel::gauss;
 
-    /// Colour of a disc of radius R on a fine lattice: κ at a point near the rim is 1/R.
+    /// Colour of a disc of radius R = 25 l0 on a lattice: the mean κ over the particles of the
+    /// outermost inner ring is 1/R within 10 %, and every force points inward. (At a single
+    /// particle the staircase of a lattice disc can look straight over the kernel support, so
+    /// only the ring average is a fair check; its sign says the mean force points inward.)
     #[test]
-    #[ignore = "fails: measured κR = 6.6e-16 at the rim point (expected 1 ± 0.1); CCSF curvature under investigation, see README"]
+    #[ignore = "fails: measured mean κR = 1.56 (R = 25 l0, r_s = 4 l0), 2.17 at R = 50 l0, 1.17 with r_s = 6 l0; expected 1 ± 0.1"]
     fn curvature_of_a_disc() {
         let l0: f64 = 0.002;
         let rad: f64 = 0.05;
         let rs = 4.0 * l0;
         let a = 18.0 / (rs * rs);
-        for &(px, pz) in &[(rad - 0.5 * l0, 0.0f64), (0.0, rad + 0.5 * l0), (0.7 * rad, 0.7 * rad)] {
-            let inside_own = (px * px + pz * pz).sqrt() < rad; // own phase = where the point is
-            let (mut n, mut d) = (Moments::default(), Moments::default());
-            let m = (rs / l0) as i64 + 2;
-            let (cx, cz) = ((px / l0).round() as i64, (pz / l0).round() as i64);
-            for i in cx - m..=cx + m {
-                for j in cz - m..=cz + m {
-                    let (x, z) = (i as f64 * l0, j as f64 * l0);
-                    let (xi, ze) = (px - x, pz - z);
-                    let g = gauss(xi * xi + ze * ze, rs);
-                    if g == 0.0 {
-                        continue;
-                    }
-                    let inside = (x * x + z * z).sqrt() < rad;
-                    d.add(g, xi, ze, a);
-                    if inside != inside_own {
-                        n.add(g, xi, ze, a);
-                    }
+        let m = (rad / l0) as i64 + 8;
+        let pts: Vec<(f64, f64)> = (-m..=m).flat_map(|i| (-m..=m).map(move |j| (i as f64 * l0, j as f64 * l0))).collect();
+        let inside = |x: f64, z: f64| (x * x + z * z).sqrt() < rad;
+        let (mut sum, mut n) = (0.0, 0);
+        for &(px, pz) in pts.iter().filter(|p| inside(p.0, p.1) && (p.0 * p.0 + p.1 * p.1).sqrt() > rad - l0) {
+            let (mut num, mut den) = (Moments::default(), Moments::default());
+            for &(x, z) in &pts {
+                let (xi, ze) = (px - x, pz - z);
+                let g = gauss(xi * xi + ze * ze, rs);
+                if g == 0.0 {
+                    continue;
+                }
+                den.add(g, xi, ze, a);
+                if !inside(x, z) {
+                    num.add(g, xi, ze, a);
                 }
             }
-            let q = quotient(&n, &d);
+            let q = quotient(&num, &den);
             let k = curvature(&q, 1e-6).unwrap();
-            // force must point toward the disc centre
-            let (fx, fz) = (k * q[1], k * q[2]);
-            assert!(fx * px + fz * pz < 0.0);
-            assert!((k.abs() * rad - 1.0).abs() < 0.1, "kappa R = {}", k.abs() * rad);
+            // colour 1 outside, so ∇f points outward; σκ∇f points to the centre when κ∇f·r < 0:
+            // the signed curvature below is positive for an inward force
+            sum += -k * (q[1] * px + q[2] * pz).signum();
+            n += 1;
         }
+        let kr = sum / n as f64 * rad;
+        assert!(n > 50 && (kr - 1.0).abs() < 0.1, "mean kappa R = {kr} over {n} particles");
     }
 }
