@@ -40,6 +40,7 @@ pub fn params(cfg: &Config) -> Params {
         variable_density_ppe: s.variable_density_ppe,
         divergence_speed: 20.0,
         virtual_air: s.virtual_air,
+        split_density_correction: s.split_density_correction,
         gradient: if s.gradient == "pmin" { crate::mps::Gradient::Pmin } else { crate::mps::Gradient::Corrected },
     }
 }

@@ -143,6 +143,9 @@ pub struct SolverConfig {
     /// Outside the paper: couple the empty part of the Laplacian support (air above a free
     /// surface) to P = 0 in the PPE. Default true.
     pub virtual_air: bool,
+    /// Outside the paper: the γ (density) part of Eq. 17 is solved separately and only
+    /// shifts positions, adding no velocity. Default false (measured effect mixed, README).
+    pub split_density_correction: bool,
     /// Stability aid outside the paper (particle shifting): shift = −coef·dx²·∇C per step.
     /// 0 = off. Range [0, 1].
     pub shifting: f64,
@@ -171,6 +174,7 @@ impl Default for SolverConfig {
             collision_restitution: 0.2,
             shifting: 0.0,
             virtual_air: true,
+            split_density_correction: false,
             variable_density_ppe: true,
             gradient: "corrected".into(),
         }

@@ -130,7 +130,7 @@ fn c_standing_wave_frequency() {
 /// Row g: dam break of a water column a × 2a (a = 0.1 m, dx = a/20), front position against
 /// Martin & Moyce (1952) within 10 % for T = t√(2g/a) ≤ 2.5.
 #[test]
-#[ignore = "fails: measured front error 1.3 % at T = 0.41, 24 % at T = 0.84, 33 % at T = 1.19, then particles are ejected (194 % at T = 1.43)"]
+#[ignore = "fails: measured front error 1.3 % at T = 0.41, 24 % at T = 0.84, 33 % at T = 1.19, then particles are ejected (189 % at T = 1.43)"]
 fn g_dam_break_front() {
     let a = 0.1;
     let mut cfg = molin(a / 20.0, 0.0005);
@@ -179,7 +179,7 @@ fn g_dam_break_front() {
 /// interface heights at both walls within 0.3 dx of exact; load force within 2 % of the
 /// weight; moment within 3 % of the exact one.
 #[test]
-#[ignore = "fails: measured free-surface height at the left wall 0.6150 m against 0.6019 m exact (0.65 dx) after 3 s"]
+#[ignore = "fails: measured — the solver diverges at t = 0.35 s of the 3 s"]
 fn b_static_tilt() {
     let dx = 0.02;
     let mut cfg = molin(dx, 0.002);

@@ -95,6 +95,11 @@ pub struct Params {
     /// the truncated Laplacian doubles the pressure one row below the surface (measured
     /// 404 Pa against 196 Pa exact). Default on.
     pub virtual_air: bool,
+    /// Outside the paper: solve Eq. 17's two source terms separately; the divergence part
+    /// corrects velocity and position, the density part (γ term) only shifts positions, so
+    /// relaxing density errors adds no kinetic energy. Default off: the measured effect is
+    /// mixed (see README).
+    pub split_density_correction: bool,
     /// m/s: a particle faster than this (or a non-finite state) marks the step as diverged
     /// (default 20; sloshing never comes near it).
     pub divergence_speed: f64,
@@ -128,6 +133,7 @@ impl Default for Params {
             gradient: Gradient::Corrected,
             divergence_speed: 20.0,
             virtual_air: true,
+            split_density_correction: false,
         }
     }
 }
@@ -272,7 +278,12 @@ struct Work {
     div: Vec<f64>,
     mat: SparseSym,
     rhs: Vec<f64>,
+    /// density-invariance part of the PPE source (Eq. 17's γ term)
+    rhs_d: Vec<f64>,
     pnew: Vec<f64>,
+    /// warm starts of the two pressure parts
+    pdiv_prev: Vec<f64>,
+    pdens_prev: Vec<f64>,
     ustar: Vec<f64>,
     wstar: Vec<f64>,
 }
@@ -384,14 +395,48 @@ impl Solver {
     /// Fills ghost pressures: the source's pressure plus the hydrostatic correction
     /// ρ f·(r_g − r_i) (Eq. 20 and SPEC §4).
     fn gather_pressure(&mut self) {
-        let w = &mut self.w;
-        let p = &self.particles.p;
-        w.ap.clear();
-        w.ap.extend_from_slice(p);
+        let p = std::mem::take(&mut self.particles.p);
+        self.w.ap = self.point_pressures(&p, true);
+        self.particles.p = p;
+    }
+
+    /// Pressures of all points (fluid then ghosts) from the fluid pressures `p`; with
+    /// `offset` the ghosts get the hydrostatic correction ρ f·(r_g − r_i).
+    fn point_pressures(&self, p: &[f64], offset: bool) -> Vec<f64> {
+        let w = &self.w;
+        let mut ap = Vec::with_capacity(p.len() + w.links.len());
+        ap.extend_from_slice(p);
         for l in &w.links {
             let s = l.src as usize;
-            w.ap.push(p[s] + w.rho[s] * (w.fx[s] * l.dr[0] + w.fz[s] * l.dr[1]));
+            let c = if offset { w.rho[s] * (w.fx[s] * l.dr[0] + w.fz[s] * l.dr[1]) } else { 0.0 };
+            ap.push(p[s] + c);
         }
+        ap
+    }
+
+    /// Velocity change `−Δt ρ⁻¹∇P` of every fluid particle for point pressures `ap`.
+    fn pressure_kick(&self, ap: &[f64], dt: f64) -> Vec<[f64; 2]> {
+        let w = &self.w;
+        let c = self.consts;
+        let prm = &self.params;
+        let nf = self.particles.len();
+        let (ax, az, nl, rho) = (&w.ax, &w.az, &w.nl, &w.rho);
+        // density of every point (ghosts take their source's) for the pairwise 1/ρ
+        let mut arho: Vec<f64> = rho.clone();
+        arho.extend(w.links.iter().map(|l| rho[l.src as usize]));
+        let arho = &arho;
+        let pair = prm.variable_density_ppe;
+        let mut out = vec![[0.0; 2]; nf];
+        par::fill(&mut out, |i| {
+            let g = match prm.gradient {
+                Gradient::Corrected => corrected_gradient(i, ax, az, ap, arho, pair, nl, c.re),
+                _ => None,
+            };
+            // with `pair` the 1/ρ is inside the sum, else divide by ρ_i here
+            let g = g.unwrap_or_else(|| pmin_gradient(i, ax, az, ap, arho, pair, nl, c.re, c.n0));
+            [-dt * g[0], -dt * g[1]]
+        });
+        out
     }
 
     /// Advances the state by `dt` under the tank motion `kin` (evaluated at the step start).
@@ -543,6 +588,7 @@ impl Solver {
         {
             let scale = c.lambda_lap * c.n0_lap / (2.0 * DIM);
             let air = prm.virtual_air;
+            let split = prm.split_density_correction;
             let (ax, az, nl, links, surf, rho, fx, fz, nd, div) = (&w.ax, &w.az, &w.nl, &w.links, &w.surface, &w.rho, &w.fx, &w.fz, &w.nd, &w.div);
             let mat = &mut w.mat;
             mat.diag.clear();
@@ -551,17 +597,19 @@ impl Solver {
             mat.val.clear();
             mat.start.push(0);
             w.rhs.clear();
+            w.rhs_d.clear();
             for i in 0..nf {
                 if surf[i] {
                     mat.diag.push(1.0);
                     w.rhs.push(0.0);
+                    w.rhs_d.push(0.0);
                     mat.start.push(mat.col.len());
                     continue;
                 }
                 // Eq. 17 divided by ρ_i; with the variable-density form the Laplacian carries
                 // the pair coefficient 2/(ρ_i+ρ_j) (= 1/ρ for one phase, so Eq. 17 exactly)
-                let src = (1.0 - prm.gamma) / dt * div[i] - prm.gamma / (dt * dt) * (nd[i] - c.n0) / c.n0;
-                let mut b = -scale * src;
+                // Eq. 17 divided by ρ_i: divergence part here, density part below
+                let mut b = -scale * (1.0 - prm.gamma) / dt * div[i];
                 let mut d = 0.0;
                 let mut nlap = 0.0;
                 for &j in nl.of(i) {
@@ -594,6 +642,8 @@ impl Solver {
                         mat.val.push(-wij);
                     }
                 }
+                // density-invariance part of Eq. 17 (number density of r_e)
+                let bd = scale * prm.gamma / (dt * dt) * (nd[i] - c.n0) / c.n0;
                 if air {
                     // neighbours missing from the Laplacian's support (the air above a free
                     // surface) count as points at P = 0, so the surface condition acts where
@@ -604,26 +654,46 @@ impl Solver {
                     // no coupling at all: treat as free surface (isolated particle)
                     mat.diag.push(1.0);
                     w.rhs.push(0.0);
+                    w.rhs_d.push(0.0);
                     mat.col.truncate(mat.start[i]);
                     mat.val.truncate(mat.start[i]);
                 } else {
                     mat.diag.push(d);
-                    w.rhs.push(b);
+                    w.rhs.push(if split { b } else { b + bd });
+                    w.rhs_d.push(bd);
                 }
                 mat.start.push(mat.col.len());
             }
         }
+        let finite = |v: f64| if v.is_finite() { v } else { 0.0 }; // a failed solve must not poison the state
         w.pnew.clear();
-        w.pnew.extend_from_slice(&self.particles.p);
+        w.pnew.extend_from_slice(&w.pdiv_prev);
+        w.pnew.resize(nf, 0.0);
         for i in 0..nf {
             if w.surface[i] {
                 w.pnew[i] = 0.0;
             }
         }
         stats.ppe = self.linear.solve(&w.mat, &w.rhs, &mut w.pnew, prm.ppe_tol, prm.ppe_max_iter);
+        let pdiv: Vec<f64> = w.pnew.iter().map(|&v| finite(v)).collect();
+        let pdens: Vec<f64> = if prm.split_density_correction {
+            let mut pd = w.pdens_prev.clone();
+            pd.resize(nf, 0.0);
+            for i in 0..nf {
+                if w.surface[i] {
+                    pd[i] = 0.0;
+                }
+            }
+            let st = self.linear.solve(&w.mat, &w.rhs_d, &mut pd, prm.ppe_tol, prm.ppe_max_iter);
+            stats.ppe.iterations += st.iterations;
+            stats.ppe.residual = stats.ppe.residual.max(st.residual);
+            stats.ppe.converged &= st.converged;
+            pd.iter().map(|&v| finite(v)).collect()
+        } else {
+            vec![0.0; nf]
+        };
         for i in 0..nf {
-            // a failed solve must not poison the state: non-finite pressures become 0
-            let mut p = if w.pnew[i].is_finite() { w.pnew[i] } else { 0.0 };
+            let mut p = pdiv[i] + pdens[i];
             if prm.clamp_negative_pressure && p < 0.0 {
                 p = 0.0;
             }
@@ -632,31 +702,28 @@ impl Solver {
         self.gather_pressure();
 
         // ---- stage 3: pressure gradient and correction ----
+        // the divergence part of P corrects velocity and position; with the split the
+        // density part only shifts positions (no kinetic energy from density relaxation)
+        let (kick, shift) = if prm.split_density_correction {
+            let ap = self.point_pressures(&pdiv, true);
+            let apd = self.point_pressures(&pdens, false);
+            (self.pressure_kick(&ap, dt), self.pressure_kick(&apd, dt))
+        } else {
+            let ap = std::mem::take(&mut self.w.ap);
+            let k = self.pressure_kick(&ap, dt);
+            self.w.ap = ap;
+            (k, vec![[0.0; 2]; nf])
+        };
         let w = &mut self.w;
-        {
-            let (ax, az, ap, nl, rho) = (&w.ax, &w.az, &w.ap, &w.nl, &w.rho);
-            // density of every point (ghosts take their source's) for the pairwise 1/ρ
-            let mut arho: Vec<f64> = rho.clone();
-            arho.extend(w.links.iter().map(|l| rho[l.src as usize]));
-            let arho = &arho;
-            let pair = prm.variable_density_ppe;
-            par::fill(&mut w.acc, |i| {
-                let g = match prm.gradient {
-                    Gradient::Corrected => corrected_gradient(i, ax, az, ap, arho, pair, nl, c.re),
-                    _ => None,
-                };
-                // with `pair` the 1/ρ is inside the sum, else divide by ρ_i here
-                let g = g.unwrap_or_else(|| pmin_gradient(i, ax, az, ap, arho, pair, nl, c.re, c.n0));
-                [-dt * g[0], -dt * g[1]]
-            });
-        }
+        w.pdiv_prev = pdiv;
+        w.pdens_prev = pdens;
         let p = &mut self.particles;
         for i in 0..nf {
-            let (du, dw) = (w.acc[i][0], w.acc[i][1]);
+            let (du, dw) = (kick[i][0], kick[i][1]);
             p.u[i] = ustar[i] + du;
             p.w[i] = wstar[i] + dw;
-            p.x[i] = xs[i] + dt * du;
-            p.z[i] = zs[i] + dt * dw;
+            p.x[i] = xs[i] + dt * (du + shift[i][0]);
+            p.z[i] = zs[i] + dt * (dw + shift[i][1]);
         }
         w.ustar = ustar;
         w.wstar = wstar;
