@@ -41,14 +41,24 @@ pub fn params(cfg: &Config) -> Params {
         divergence_speed: 20.0,
         virtual_air: s.virtual_air,
         split_density_correction: s.split_density_correction,
-        gradient: if s.gradient == "pmin" { crate::mps::Gradient::Pmin } else { crate::mps::Gradient::Corrected },
+        gradient: if s.gradient == "pmin" {
+            crate::mps::Gradient::Pmin
+        } else {
+            crate::mps::Gradient::Corrected
+        },
     }
 }
 
 /// Linear-theory layers of the configuration.
 pub fn layer_specs(cfg: &Config) -> Vec<LayerSpec> {
     let l = &cfg.layers;
-    (0..l.density.len()).map(|i| LayerSpec { density: l.density[i], thickness: l.thickness[i], sigma_top: l.surface_tension[i] }).collect()
+    (0..l.density.len())
+        .map(|i| LayerSpec {
+            density: l.density[i],
+            thickness: l.thickness[i],
+            sigma_top: l.surface_tension[i],
+        })
+        .collect()
 }
 
 impl Case {
@@ -57,9 +67,18 @@ impl Case {
         let motion = motion::from_config(&cfg.motion)?;
         let l = &cfg.layers;
         let n = l.density.len();
-        let phases: Vec<Phase> = (0..n).map(|i| Phase { density: l.density[i], viscosity: l.viscosity[i] }).collect();
+        let phases: Vec<Phase> = (0..n)
+            .map(|i| Phase {
+                density: l.density[i],
+                viscosity: l.viscosity[i],
+            })
+            .collect();
         let interfaces: Vec<Interface> = (0..n)
-            .map(|i| Interface { upper: if i == 0 { None } else { Some((i - 1) as u8) }, lower: i as u8, sigma: l.surface_tension[i] })
+            .map(|i| Interface {
+                upper: if i == 0 { None } else { Some((i - 1) as u8) },
+                lower: i as u8,
+                sigma: l.surface_tension[i],
+            })
             .collect();
         // rest levels: free surface at the total depth, then each interface downward
         let mut rest_levels = Vec::with_capacity(n);
@@ -75,9 +94,14 @@ impl Case {
         // initial displacement: a linear mode shape, amplitude = largest interface excursion
         let len = cfg.tank.length;
         let mode = if cfg.initial.mode > 0 && cfg.initial.amplitude > 0.0 {
-            let ms = modes::natural_modes(&layer_specs(cfg), len, cfg.motion.gravity, cfg.initial.mode).map_err(|e| e.to_string())?;
+            let ms = modes::natural_modes(&layer_specs(cfg), len, cfg.motion.gravity, cfg.initial.mode)
+                .map_err(|e| e.to_string())?;
             Some(modes::find_branch(&ms, &cfg.initial.branch).cloned().ok_or_else(|| {
-                format!("config key `initial.branch` = {}: expected one of {:?} or an index", cfg.initial.branch, ms.iter().map(|m| m.label.clone()).collect::<Vec<_>>())
+                format!(
+                    "config key `initial.branch` = {}: expected one of {:?} or an index",
+                    cfg.initial.branch,
+                    ms.iter().map(|m| m.label.clone()).collect::<Vec<_>>()
+                )
             })?)
         } else {
             None
@@ -85,7 +109,11 @@ impl Case {
         // equilibrium slope of the interfaces under the initial uniform body force
         let k0 = motion.kinematics(0.0);
         let f0 = [k0.g[0] - k0.a_o[0], k0.g[1] - k0.a_o[1]];
-        let slope = if cfg.initial.equilibrium && f0[1] < 0.0 { -f0[0] / f0[1] } else { 0.0 };
+        let slope = if cfg.initial.equilibrium && f0[1] < 0.0 {
+            -f0[0] / f0[1]
+        } else {
+            0.0
+        };
         let level_at = |i: usize, x: f64| {
             let mut z = rest_levels[i] + slope * (x - 0.5 * len);
             if let Some(m) = &mode {
@@ -114,9 +142,19 @@ impl Case {
                 }
             }
         }
-        let geom = Geometry { length: len, height: cfg.tank.height, periodic_x: cfg.tank.periodic_x };
+        let geom = Geometry {
+            length: len,
+            height: cfg.tank.height,
+            periodic_x: cfg.tank.periodic_x,
+        };
         let solver = Solver::new(geom, phases, interfaces, params(cfg), p);
-        Ok(Self { cfg: cfg.clone(), solver, motion, rest_levels, interface_names })
+        Ok(Self {
+            cfg: cfg.clone(),
+            solver,
+            motion,
+            rest_levels,
+            interface_names,
+        })
     }
 
     /// Time step for the next step (fixed, or CFL-limited with `solver.dt` as the cap).

@@ -16,13 +16,21 @@ pub struct ConfigError {
 
 impl fmt::Display for ConfigError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "config key `{}` = {}: expected {}", self.key, self.value, self.expected)
+        write!(
+            f,
+            "config key `{}` = {}: expected {}",
+            self.key, self.value, self.expected
+        )
     }
 }
 impl std::error::Error for ConfigError {}
 
 fn err(key: &str, value: impl fmt::Display, expected: impl Into<String>) -> ConfigError {
-    ConfigError { key: key.into(), value: value.to_string(), expected: expected.into() }
+    ConfigError {
+        key: key.into(),
+        value: value.to_string(),
+        expected: expected.into(),
+    }
 }
 
 /// The whole configuration.
@@ -54,7 +62,12 @@ pub struct TankConfig {
 }
 impl Default for TankConfig {
     fn default() -> Self {
-        Self { length: 1.08, height: 0.9, breadth: 1.0, periodic_x: false }
+        Self {
+            length: 1.08,
+            height: 0.9,
+            breadth: 1.0,
+            periodic_x: false,
+        }
     }
 }
 
@@ -253,7 +266,12 @@ pub struct InitialConfig {
 }
 impl Default for InitialConfig {
     fn default() -> Self {
-        Self { mode: 0, branch: "in_phase".into(), amplitude: 0.0, equilibrium: true }
+        Self {
+            mode: 0,
+            branch: "in_phase".into(),
+            amplitude: 0.0,
+            equilibrium: true,
+        }
     }
 }
 
@@ -269,7 +287,10 @@ pub struct ProbesConfig {
 }
 impl Default for ProbesConfig {
     fn default() -> Self {
-        Self { names: vec!["left".into()], x: vec![0.02] }
+        Self {
+            names: vec!["left".into()],
+            x: vec![0.02],
+        }
     }
 }
 
@@ -284,7 +305,10 @@ pub struct RunConfig {
 }
 impl Default for RunConfig {
     fn default() -> Self {
-        Self { duration: 10.0, output_rate: 50.0 }
+        Self {
+            duration: 10.0,
+            output_rate: 50.0,
+        }
     }
 }
 
@@ -293,15 +317,26 @@ fn in_range(key: &str, v: f64, lo: f64, hi: f64, lo_open: bool, unit: &str) -> R
     if ok {
         Ok(())
     } else {
-        Err(err(key, v, format!("a number in {}{lo}, {hi}] {unit}", if lo_open { "(" } else { "[" })))
+        Err(err(
+            key,
+            v,
+            format!("a number in {}{lo}, {hi}] {unit}", if lo_open { "(" } else { "[" }),
+        ))
     }
 }
 
 impl Config {
     /// Parses ROS 2 parameter YAML and validates it.
     pub fn from_yaml_str(text: &str) -> Result<Self, ConfigError> {
-        let root: serde_yaml_ng::Value = serde_yaml_ng::from_str(text).map_err(|e| err("<file>", "unparsable YAML", format!("valid YAML ({e})")))?;
-        let params = find_params(&root).ok_or_else(|| err("<root>", "no `ros__parameters`", "a ROS 2 parameter file `<node>: ros__parameters: {...}`"))?;
+        let root: serde_yaml_ng::Value =
+            serde_yaml_ng::from_str(text).map_err(|e| err("<file>", "unparsable YAML", format!("valid YAML ({e})")))?;
+        let params = find_params(&root).ok_or_else(|| {
+            err(
+                "<root>",
+                "no `ros__parameters`",
+                "a ROS 2 parameter file `<node>: ros__parameters: {...}`",
+            )
+        })?;
         let nested = unflatten(params);
         let de = serde_yaml_ng::Value::deserialize(nested).map_err(|e| err("<root>", "", e.to_string()))?;
         let cfg: Config = serde_path_to_error::deserialize(de).map_err(|e| {
@@ -314,7 +349,8 @@ impl Config {
 
     /// Reads and validates a parameter file.
     pub fn from_file(path: &std::path::Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|e| err("<file>", path.display(), format!("a readable file ({e})")))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| err("<file>", path.display(), format!("a readable file ({e})")))?;
         let mut cfg = Self::from_yaml_str(&text)?;
         if !cfg.motion.table.is_empty() {
             let p = std::path::Path::new(&cfg.motion.table);
@@ -331,7 +367,10 @@ impl Config {
     pub fn to_yaml(&self) -> String {
         let mut m = serde_yaml_ng::Mapping::new();
         let mut inner = serde_yaml_ng::Mapping::new();
-        inner.insert("ros__parameters".into(), serde_yaml_ng::to_value(self).expect("config serialises"));
+        inner.insert(
+            "ros__parameters".into(),
+            serde_yaml_ng::to_value(self).expect("config serialises"),
+        );
         m.insert("slosh_node".into(), serde_yaml_ng::Value::Mapping(inner));
         serde_yaml_ng::to_string(&m).expect("config serialises")
     }
@@ -347,28 +386,76 @@ impl Config {
         if n == 0 || n > 8 {
             return Err(err("layers.density", format!("{} entries", n), "1 to 8 layers"));
         }
-        for (key, len) in [("layers.names", l.names.len()), ("layers.viscosity", l.viscosity.len()), ("layers.thickness", l.thickness.len()), ("layers.surface_tension", l.surface_tension.len())] {
+        for (key, len) in [
+            ("layers.names", l.names.len()),
+            ("layers.viscosity", l.viscosity.len()),
+            ("layers.thickness", l.thickness.len()),
+            ("layers.surface_tension", l.surface_tension.len()),
+        ] {
             if len != n {
-                return Err(err(key, format!("{len} entries"), format!("{n} entries, one per layer as in layers.density")));
+                return Err(err(
+                    key,
+                    format!("{len} entries"),
+                    format!("{n} entries, one per layer as in layers.density"),
+                ));
             }
         }
         for i in 0..n {
-            in_range(&format!("layers.density[{i}]"), l.density[i], 0.0, 30000.0, true, "kg/m³")?;
-            in_range(&format!("layers.viscosity[{i}]"), l.viscosity[i], 0.0, 1e4, false, "Pa·s")?;
+            in_range(
+                &format!("layers.density[{i}]"),
+                l.density[i],
+                0.0,
+                30000.0,
+                true,
+                "kg/m³",
+            )?;
+            in_range(
+                &format!("layers.viscosity[{i}]"),
+                l.viscosity[i],
+                0.0,
+                1e4,
+                false,
+                "Pa·s",
+            )?;
             in_range(&format!("layers.thickness[{i}]"), l.thickness[i], 0.0, 100.0, true, "m")?;
-            in_range(&format!("layers.surface_tension[{i}]"), l.surface_tension[i], 0.0, 10.0, false, "N/m")?;
+            in_range(
+                &format!("layers.surface_tension[{i}]"),
+                l.surface_tension[i],
+                0.0,
+                10.0,
+                false,
+                "N/m",
+            )?;
             if i > 0 && l.density[i] <= l.density[i - 1] {
-                return Err(err(&format!("layers.density[{i}]"), l.density[i], format!("more than the layer above ({}): layers are listed top to bottom, lightest first", l.density[i - 1])));
+                return Err(err(
+                    &format!("layers.density[{i}]"),
+                    l.density[i],
+                    format!(
+                        "more than the layer above ({}): layers are listed top to bottom, lightest first",
+                        l.density[i - 1]
+                    ),
+                ));
             }
         }
         let depth: f64 = l.thickness.iter().sum();
         if depth >= t.height {
-            return Err(err("layers.thickness", format!("{depth} m in all"), format!("a total below tank.height = {} m", t.height)));
+            return Err(err(
+                "layers.thickness",
+                format!("{depth} m in all"),
+                format!("a total below tank.height = {} m", t.height),
+            ));
         }
         let s = &self.solver;
         in_range("solver.dx", s.dx, 1e-4, 0.1, false, "m")?;
         if s.dx * 4.0 > depth.min(t.length) {
-            return Err(err("solver.dx", s.dx, format!("at most a quarter of the liquid depth and tank length ({} m)", depth.min(t.length))));
+            return Err(err(
+                "solver.dx",
+                s.dx,
+                format!(
+                    "at most a quarter of the liquid depth and tank length ({} m)",
+                    depth.min(t.length)
+                ),
+            ));
         }
         if s.dt_mode != "fixed" && s.dt_mode != "cfl" {
             return Err(err("solver.dt_mode", &s.dt_mode, "\"fixed\" or \"cfl\""));
@@ -383,7 +470,14 @@ impl Config {
         in_range("solver.surface_n_high", s.surface_n_high, 0.0, 1.2, true, "n0")?;
         in_range("solver.surface_f", s.surface_f, 0.0, 2.0, true, "|F0|")?;
         in_range("solver.collision_distance", s.collision_distance, 0.0, 1.0, false, "dx")?;
-        in_range("solver.collision_restitution", s.collision_restitution, 0.0, 1.0, false, "")?;
+        in_range(
+            "solver.collision_restitution",
+            s.collision_restitution,
+            0.0,
+            1.0,
+            false,
+            "",
+        )?;
         if s.gradient != "corrected" && s.gradient != "pmin" {
             return Err(err("solver.gradient", &s.gradient, "\"corrected\" or \"pmin\""));
         }
@@ -395,11 +489,26 @@ impl Config {
         let m = &self.motion;
         in_range("motion.gravity", m.gravity, 0.0, 100.0, false, "m/s²")?;
         in_range("motion.tilt_deg", m.tilt_deg, -45.0, 45.0, false, "degrees")?;
-        for (key, h, amax) in [("motion.roll", &m.roll, 45.0), ("motion.sway", &m.sway, 10.0), ("motion.heave", &m.heave, 10.0)] {
-            in_range(&format!("{key}.amplitude"), h.amplitude, 0.0, amax, false, if key == "motion.roll" { "degrees" } else { "m" })?;
+        for (key, h, amax) in [
+            ("motion.roll", &m.roll, 45.0),
+            ("motion.sway", &m.sway, 10.0),
+            ("motion.heave", &m.heave, 10.0),
+        ] {
+            in_range(
+                &format!("{key}.amplitude"),
+                h.amplitude,
+                0.0,
+                amax,
+                false,
+                if key == "motion.roll" { "degrees" } else { "m" },
+            )?;
             in_range(&format!("{key}.frequency"), h.frequency, 0.0, 200.0, false, "rad/s")?;
             if !h.phase_deg.is_finite() {
-                return Err(err(&format!("{key}.phase_deg"), h.phase_deg, "a finite angle in degrees"));
+                return Err(err(
+                    &format!("{key}.phase_deg"),
+                    h.phase_deg,
+                    "a finite angle in degrees",
+                ));
             }
         }
         for (key, v) in [("motion.pivot_x", m.pivot_x), ("motion.pivot_z", m.pivot_z)] {
@@ -415,10 +524,21 @@ impl Config {
         in_range("initial.amplitude", i.amplitude, 0.0, 1.0, false, "m")?;
         let p = &self.probes;
         if p.names.len() != p.x.len() {
-            return Err(err("probes.x", format!("{} entries", p.x.len()), format!("{} entries, one per name in probes.names", p.names.len())));
+            return Err(err(
+                "probes.x",
+                format!("{} entries", p.x.len()),
+                format!("{} entries, one per name in probes.names", p.names.len()),
+            ));
         }
         for (k, x) in p.x.iter().enumerate() {
-            in_range(&format!("probes.x[{k}]"), *x, 0.0, t.length, false, "m (inside the tank)")?;
+            in_range(
+                &format!("probes.x[{k}]"),
+                *x,
+                0.0,
+                t.length,
+                false,
+                "m (inside the tank)",
+            )?;
         }
         in_range("run.duration", self.run.duration, 0.0, 1e6, true, "s")?;
         in_range("run.output_rate", self.run.output_rate, 0.0, 1e4, true, "Hz")?;
@@ -451,7 +571,9 @@ fn unflatten(v: &serde_yaml_ng::Value) -> serde_yaml_ng::Value {
                 let last = parts.pop().unwrap_or_default();
                 let mut cur = &mut out;
                 for part in parts {
-                    let entry = cur.entry(Value::from(part)).or_insert_with(|| Value::Mapping(Mapping::new()));
+                    let entry = cur
+                        .entry(Value::from(part))
+                        .or_insert_with(|| Value::Mapping(Mapping::new()));
                     if !entry.is_mapping() {
                         *entry = Value::Mapping(Mapping::new());
                     }
@@ -504,7 +626,10 @@ mod tests {
         let y = "slosh_node:\n  ros__parameters:\n    solver: {dx: -0.01}\n";
         let e = Config::from_yaml_str(y).unwrap_err();
         assert_eq!(e.key, "solver.dx");
-        assert!(e.to_string().contains("-0.01") && e.expected.contains("[0.0001, 0.1]"), "{e}");
+        assert!(
+            e.to_string().contains("-0.01") && e.expected.contains("[0.0001, 0.1]"),
+            "{e}"
+        );
         let y = "slosh_node:\n  ros__parameters:\n    tank: {lenght: 1.0}\n";
         let e = Config::from_yaml_str(y).unwrap_err();
         assert!(e.to_string().contains("lenght"), "{e}");

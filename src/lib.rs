@@ -4,10 +4,10 @@
 //! [`modes`] is the linear theory (a user feature and a test oracle); [`case`] builds a solver
 //! from a configuration and [`run`] drives offline runs.
 
-pub mod mps;
-pub mod modes;
 pub mod case;
 pub mod config;
+pub mod modes;
 pub mod motion;
+pub mod mps;
 pub mod probe;
 pub mod run;

@@ -79,11 +79,7 @@ impl fmt::Display for ModesError {
             ModesError::BadParameter { name, value } => {
                 write!(f, "{name} = {value} must be finite and positive")
             }
-            ModesError::BadLayer {
-                layer,
-                field,
-                value,
-            } => write!(
+            ModesError::BadLayer { layer, field, value } => write!(
                 f,
                 "layer {layer} (0 = top): {field} = {value} is invalid (must be finite and {})",
                 if *field == "sigma_top" {
@@ -117,13 +113,7 @@ fn validate(layers: &[LayerSpec], length: f64, g: f64, n: usize) -> Result<(), M
         }
     }
     for (j, l) in layers.iter().enumerate() {
-        let bad = |field, value| {
-            Err(ModesError::BadLayer {
-                layer: j,
-                field,
-                value,
-            })
-        };
+        let bad = |field, value| Err(ModesError::BadLayer { layer: j, field, value });
         if !(l.density.is_finite() && l.density > 0.0) {
             return bad("density", l.density);
         }
@@ -228,21 +218,12 @@ fn labels(shapes: &[Vec<f64>]) -> Vec<String> {
 }
 
 /// All N branches for horizontal mode n, sorted by ascending omega.
-pub fn natural_modes(
-    layers: &[LayerSpec],
-    length: f64,
-    g: f64,
-    n: usize,
-) -> Result<Vec<Mode>, ModesError> {
+pub fn natural_modes(layers: &[LayerSpec], length: f64, g: f64, n: usize) -> Result<Vec<Mode>, ModesError> {
     validate(layers, length, g, n)?;
     let nl = layers.len();
     let k = n as f64 * std::f64::consts::PI / length;
     let (kd, m) = matrices(layers, k, g);
-    if let Some((layer, &stiffness)) = kd
-        .iter()
-        .enumerate()
-        .find(|&(_, &x)| x.is_nan() || x <= 0.0)
-    {
+    if let Some((layer, &stiffness)) = kd.iter().enumerate().find(|&(_, &x)| x.is_nan() || x <= 0.0) {
         return Err(ModesError::Unstable { layer, stiffness });
     }
     // With b = K^{1/2} a the problem becomes D M D b = mu b, D = K^{-1/2},
@@ -256,13 +237,7 @@ pub fn natural_modes(
         .map(|j| {
             let omega = (k / mu[j]).sqrt();
             let mut shape: Vec<f64> = (0..nl).map(|i| d[i] * v[i][j]).collect();
-            let imax = (0..nl).fold(0, |b, i| {
-                if shape[i].abs() > shape[b].abs() {
-                    i
-                } else {
-                    b
-                }
-            });
+            let imax = (0..nl).fold(0, |b, i| if shape[i].abs() > shape[b].abs() { i } else { b });
             let scale = shape[imax];
             shape.iter_mut().for_each(|x| *x /= scale);
             (omega, shape)
@@ -330,10 +305,7 @@ pub fn format_table(
         layers.len()
     );
     for (j, l) in layers.iter().enumerate() {
-        let name = names
-            .get(j)
-            .cloned()
-            .unwrap_or_else(|| format!("layer {j}"));
+        let name = names.get(j).cloned().unwrap_or_else(|| format!("layer {j}"));
         out += &format!(
             "  {j}: {name:<16} rho = {:>8.2} kg/m^3  h = {:.4} m  sigma_top = {:.5} N/m\n",
             l.density, l.thickness, l.sigma_top
@@ -421,21 +393,14 @@ mod tests {
                 let m = natural_modes(&[layer(r1, h1, 0.0), layer(r2, h2, 0.0)], l, g, n).unwrap();
                 assert!((m[0].omega.powi(2) / lo - 1.0).abs() < 1e-9);
                 assert!((m[1].omega.powi(2) / hi - 1.0).abs() < 1e-9);
-                assert_eq!(
-                    (m[0].label.as_str(), m[1].label.as_str()),
-                    ("internal", "free_surface")
-                );
+                assert_eq!((m[0].label.as_str(), m[1].label.as_str()), ("internal", "free_surface"));
             }
         }
     }
 
     #[test]
     fn molin_three_layer_frequencies() {
-        let expect = [
-            (1.049, 1.830, 5.167),
-            (1.986, 2.958, 7.548),
-            (2.775, 3.620, 9.252),
-        ];
+        let expect = [(1.049, 1.830, 5.167), (1.986, 2.958, 7.548), (2.775, 3.620, 9.252)];
         for (i, &(anti, inph, fs)) in expect.iter().enumerate() {
             let m = natural_modes(&molin([0.0; 3]), 1.08, 9.81, i + 1).unwrap();
             assert!((omega_of(&m, "anti_phase") - anti).abs() < 0.002, "{m:?}");
@@ -450,10 +415,7 @@ mod tests {
             let a = natural_modes(&molin([0.0; 3]), 1.08, 9.81, n).unwrap();
             let b = natural_modes(&molin([0.00247, 0.0727, 0.0278]), 1.08, 9.81, n).unwrap();
             for (x, y) in a.iter().zip(&b) {
-                assert!(
-                    y.omega > x.omega && (y.omega / x.omega - 1.0) < 0.004,
-                    "{x:?} {y:?}"
-                );
+                assert!(y.omega > x.omega && (y.omega / x.omega - 1.0) < 0.004, "{x:?} {y:?}");
             }
         }
     }
@@ -478,9 +440,7 @@ mod tests {
                     let lam = m.omega * m.omega / m.k;
                     let ka: Vec<f64> = (0..kd.len()).map(|i| kd[i] * m.shape[i]).collect();
                     let r: f64 = (0..kd.len())
-                        .map(|i| {
-                            ka[i] - lam * (0..kd.len()).map(|j| mm[i][j] * m.shape[j]).sum::<f64>()
-                        })
+                        .map(|i| ka[i] - lam * (0..kd.len()).map(|j| mm[i][j] * m.shape[j]).sum::<f64>())
                         .map(|x| x * x)
                         .sum::<f64>()
                         .sqrt();
@@ -514,10 +474,7 @@ mod tests {
         ];
         let m4 = natural_modes(&four, 1.0, 9.81, 2).unwrap();
         let labels: Vec<&str> = m4.iter().map(|m| m.label.as_str()).collect();
-        assert_eq!(
-            labels,
-            ["internal_1", "internal_2", "internal_3", "free_surface"]
-        );
+        assert_eq!(labels, ["internal_1", "internal_2", "internal_3", "free_surface"]);
         assert!((shape_at(&m[2], 0, 1.08) + m[2].shape[0]).abs() < 1e-12);
         assert!(shape_at(&m[2], 1, 0.54).abs() < 1e-12 && shape_at(&m[2], 9, 0.0) == 0.0);
     }
@@ -536,27 +493,17 @@ mod tests {
         assert_eq!(err(&ok, -1.0, 9.81, 1), bad_len);
         assert!(matches!(
             err(&ok, 1.0, f64::NAN, 1),
-            BadParameter {
-                name: "gravity",
-                ..
-            }
+            BadParameter { name: "gravity", .. }
         ));
         let with = |j: usize, f: fn(&mut LayerSpec)| {
             let mut l = ok.clone();
             f(&mut l[j]);
             err(&l, 1.0, 9.81, 1)
         };
-        let bad = |layer, field, value| BadLayer {
-            layer,
-            field,
-            value,
-        };
+        let bad = |layer, field, value| BadLayer { layer, field, value };
         assert_eq!(with(1, |l| l.thickness = 0.0), bad(1, "thickness", 0.0));
         let inf = f64::INFINITY;
-        assert_eq!(
-            with(2, |l| l.density = f64::INFINITY),
-            bad(2, "density", inf)
-        );
+        assert_eq!(with(2, |l| l.density = f64::INFINITY), bad(2, "density", inf));
         assert_eq!(with(0, |l| l.sigma_top = -0.1), bad(0, "sigma_top", -0.1));
         // Heavier water over a lighter bottom layer.
         let e = with(2, |l| l.density = 900.0);

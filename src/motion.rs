@@ -34,7 +34,12 @@ pub trait Motion: Send + Sync {
         let (s, c) = p0.theta.sin_cos();
         // Rᵀ v = (c vx − s vz, s vx + c vz)
         let rt = |vx: f64, vz: f64| [c * vx - s * vz, s * vx + c * vz];
-        Kinematics { g: rt(0.0, -g), a_o: rt(ax, az), omega, alpha }
+        Kinematics {
+            g: rt(0.0, -g),
+            a_o: rt(ax, az),
+            omega,
+            alpha,
+        }
     }
     /// m/s²
     fn gravity(&self) -> f64;
@@ -72,7 +77,11 @@ impl Motion for Prescribed {
         let (px, pz) = (c.pivot_x, c.pivot_z);
         let rx = co * px + s * pz;
         let rz = -s * px + co * pz;
-        Pose { x: px - rx + r * harmonic(&c.sway, t), z: pz - rz + r * harmonic(&c.heave, t), theta }
+        Pose {
+            x: px - rx + r * harmonic(&c.sway, t),
+            z: pz - rz + r * harmonic(&c.heave, t),
+            theta,
+        }
     }
     fn gravity(&self) -> f64 {
         self.cfg.gravity
@@ -107,9 +116,19 @@ impl Table {
                         }
                     }
                     t.push(v[0]);
-                    pose.push(Pose { x: v[1], z: v[2], theta: v[3] });
+                    pose.push(Pose {
+                        x: v[1],
+                        z: v[2],
+                        theta: v[3],
+                    });
                 }
-                Ok(v) => return Err(format!("line {}: expected 4 finite numbers t,x,z,theta, got {}", ln + 1, v.len())),
+                Ok(v) => {
+                    return Err(format!(
+                        "line {}: expected 4 finite numbers t,x,z,theta, got {}",
+                        ln + 1,
+                        v.len()
+                    ))
+                }
                 Err(_) if t.is_empty() && pose.is_empty() => continue, // header
                 Err(e) => return Err(format!("line {}: {e}", ln + 1)),
             }
@@ -140,9 +159,23 @@ impl Motion for Table {
         let (t0, t1) = (self.t[k], self.t[k + 1]);
         let h = t1 - t0;
         let s = (t - t0) / h;
-        let (h00, h10, h01, h11) = (2.0 * s * s * s - 3.0 * s * s + 1.0, s * s * s - 2.0 * s * s + s, -2.0 * s * s * s + 3.0 * s * s, s * s * s - s * s);
-        let interp = |f: &dyn Fn(&Pose) -> f64| h00 * f(&self.pose[k]) + h10 * h * self.slope(k, f) + h01 * f(&self.pose[k + 1]) + h11 * h * self.slope(k + 1, f);
-        Pose { x: interp(&|p| p.x), z: interp(&|p| p.z), theta: interp(&|p| p.theta) }
+        let (h00, h10, h01, h11) = (
+            2.0 * s * s * s - 3.0 * s * s + 1.0,
+            s * s * s - 2.0 * s * s + s,
+            -2.0 * s * s * s + 3.0 * s * s,
+            s * s * s - s * s,
+        );
+        let interp = |f: &dyn Fn(&Pose) -> f64| {
+            h00 * f(&self.pose[k])
+                + h10 * h * self.slope(k, f)
+                + h01 * f(&self.pose[k + 1])
+                + h11 * h * self.slope(k + 1, f)
+        };
+        Pose {
+            x: interp(&|p| p.x),
+            z: interp(&|p| p.z),
+            theta: interp(&|p| p.theta),
+        }
     }
     fn gravity(&self) -> f64 {
         self.gravity
@@ -155,7 +188,9 @@ pub fn from_config(cfg: &MotionConfig) -> Result<Box<dyn Motion>, String> {
         Ok(Box::new(Prescribed { cfg: cfg.clone() }))
     } else {
         let text = std::fs::read_to_string(&cfg.table).map_err(|e| format!("motion.table `{}`: {e}", cfg.table))?;
-        Ok(Box::new(Table::from_csv(&text, cfg.gravity).map_err(|e| format!("motion.table `{}`: {e}", cfg.table))?))
+        Ok(Box::new(
+            Table::from_csv(&text, cfg.gravity).map_err(|e| format!("motion.table `{}`: {e}", cfg.table))?,
+        ))
     }
 }
 
@@ -164,12 +199,26 @@ mod tests {
     use super::*;
 
     fn roll_cfg(amp_deg: f64, w: f64, px: f64, pz: f64) -> MotionConfig {
-        MotionConfig { roll: HarmonicConfig { amplitude: amp_deg, frequency: w, phase_deg: 0.0 }, pivot_x: px, pivot_z: pz, ..Default::default() }
+        MotionConfig {
+            roll: HarmonicConfig {
+                amplitude: amp_deg,
+                frequency: w,
+                phase_deg: 0.0,
+            },
+            pivot_x: px,
+            pivot_z: pz,
+            ..Default::default()
+        }
     }
 
     #[test]
     fn static_tilt_rotates_gravity() {
-        let m = Prescribed { cfg: MotionConfig { tilt_deg: 4.0, ..Default::default() } };
+        let m = Prescribed {
+            cfg: MotionConfig {
+                tilt_deg: 4.0,
+                ..Default::default()
+            },
+        };
         let k = m.kinematics(1.0);
         let th = 4f64.to_radians();
         assert!((k.g[0] - 9.81 * th.sin()).abs() < 1e-12 && (k.g[1] + 9.81 * th.cos()).abs() < 1e-12);
@@ -182,7 +231,9 @@ mod tests {
     fn roll_about_pivot_gives_tilt_euler_and_centripetal_terms() {
         let (amp, w) = (5.0, 1.3);
         let (px, pz) = (0.54, 0.3);
-        let m = Prescribed { cfg: roll_cfg(amp, w, px, pz) };
+        let m = Prescribed {
+            cfg: roll_cfg(amp, w, px, pz),
+        };
         let a = amp.to_radians();
         for &t in &[0.0, 0.4, 1.7, 3.1] {
             let k = m.kinematics(t);
@@ -193,7 +244,11 @@ mod tests {
             assert!((k.g[0] - 9.81 * th.sin()).abs() < 1e-10);
             // at the pivot: f = Rᵀg exactly (its world position is fixed)
             let f = k.force(px, pz, 0.0, 0.0);
-            assert!((f[0] - k.g[0]).abs() < 1e-5 && (f[1] - k.g[1]).abs() < 1e-5, "{f:?} {:?}", k.g);
+            assert!(
+                (f[0] - k.g[0]).abs() < 1e-5 && (f[1] - k.g[1]).abs() < 1e-5,
+                "{f:?} {:?}",
+                k.g
+            );
             // one metre above the pivot: Euler −α×r gives −α·dz in x, centripetal +ω²·dz in z
             let f = k.force(px, pz + 1.0, 0.0, 0.0);
             assert!((f[0] - (k.g[0] - al)).abs() < 1e-5 && (f[1] - (k.g[1] + om * om)).abs() < 1e-5);
@@ -205,7 +260,14 @@ mod tests {
 
     #[test]
     fn sway_gives_minus_origin_acceleration() {
-        let cfg = MotionConfig { sway: HarmonicConfig { amplitude: 0.01, frequency: 3.62, phase_deg: 0.0 }, ..Default::default() };
+        let cfg = MotionConfig {
+            sway: HarmonicConfig {
+                amplitude: 0.01,
+                frequency: 3.62,
+                phase_deg: 0.0,
+            },
+            ..Default::default()
+        };
         let m = Prescribed { cfg };
         for &t in &[0.1, 0.9, 2.2] {
             let k = m.kinematics(t);

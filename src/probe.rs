@@ -97,7 +97,11 @@ pub struct LoadMeter {
 
 impl LoadMeter {
     pub fn new(s: &Solver) -> Self {
-        Self { impulse: [0.0; 3], t0: s.t, mom0: s.momentum() }
+        Self {
+            impulse: [0.0; 3],
+            t0: s.t,
+            mom0: s.momentum(),
+        }
     }
     /// Adds one step's body-force impulse.
     pub fn add(&mut self, st: &StepStats) {
@@ -114,7 +118,11 @@ impl LoadMeter {
         }
         let mom = s.momentum();
         let out = [0, 1, 2].map(|k| (self.impulse[k] - (mom[k] - self.mom0[k])) / dt);
-        *self = Self { impulse: [0.0; 3], t0: s.t, mom0: mom };
+        *self = Self {
+            impulse: [0.0; 3],
+            t0: s.t,
+            mom0: mom,
+        };
         Some(out)
     }
 }
@@ -131,9 +139,16 @@ pub fn wall_pressure_load(s: &Solver, kin: &Kinematics) -> [f64; 3] {
     let mut out = [0.0; 3];
     for i in 0..p.len() {
         let f = kin.force(p.x[i], p.z[i], 0.0, 0.0);
-        let r = if rho.len() == p.len() { rho[i] } else { s.phases[p.phase[i] as usize].density };
+        let r = if rho.len() == p.len() {
+            rho[i]
+        } else {
+            s.phases[p.phase[i] as usize].density
+        };
         // (distance to wall, outward normal, wall point)
-        let mut walls: Vec<(f64, [f64; 2], [f64; 2])> = vec![(p.z[i], [0.0, -1.0], [p.x[i], 0.0]), (g.height - p.z[i], [0.0, 1.0], [p.x[i], g.height])];
+        let mut walls: Vec<(f64, [f64; 2], [f64; 2])> = vec![
+            (p.z[i], [0.0, -1.0], [p.x[i], 0.0]),
+            (g.height - p.z[i], [0.0, 1.0], [p.x[i], g.height]),
+        ];
         if !g.periodic_x {
             walls.push((p.x[i], [-1.0, 0.0], [0.0, p.z[i]]));
             walls.push((g.length - p.x[i], [1.0, 0.0], [g.length, p.z[i]]));

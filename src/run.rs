@@ -30,7 +30,10 @@ pub struct Series {
 /// (for a progress bar).
 pub fn simulate(case: &mut Case, duration: f64, mut on_output: impl FnMut(f64, &Series)) -> Series {
     let cfg = case.cfg.clone();
-    let mut s = Series { particles_start: case.solver.particles.len(), ..Default::default() };
+    let mut s = Series {
+        particles_start: case.solver.particles.len(),
+        ..Default::default()
+    };
     for (pn, _) in cfg.probes.names.iter().zip(&cfg.probes.x) {
         for iname in &case.interface_names {
             s.names.push(format!("{pn}/{iname}"));
@@ -71,7 +74,8 @@ pub fn simulate(case: &mut Case, duration: f64, mut on_output: impl FnMut(f64, &
         if case.solver.t >= next_out - 1e-9 {
             sample(case, &mut s);
             if let Some(l) = meter.take(&case.solver) {
-                s.loads.push([case.solver.t, l[0] * breadth, l[1] * breadth, l[2] * breadth]);
+                s.loads
+                    .push([case.solver.t, l[0] * breadth, l[1] * breadth, l[2] * breadth]);
             }
             next_out += out_dt;
             on_output(case.solver.t, &s);
@@ -85,7 +89,12 @@ pub fn simulate(case: &mut Case, duration: f64, mut on_output: impl FnMut(f64, &
 /// Dominant angular frequency (rad/s) of a signal: the peak of its periodogram over
 /// ω ∈ [ω_min, ω_max] on a grid of 1/16 of the resolution 2π/T, refined by a parabola.
 pub fn dominant_frequency(t: &[f64], y: &[f64]) -> Option<f64> {
-    let pts: Vec<(f64, f64)> = t.iter().zip(y).filter(|(_, v)| v.is_finite()).map(|(a, b)| (*a, *b)).collect();
+    let pts: Vec<(f64, f64)> = t
+        .iter()
+        .zip(y)
+        .filter(|(_, v)| v.is_finite())
+        .map(|(a, b)| (*a, *b))
+        .collect();
     if pts.len() < 8 {
         return None;
     }
@@ -118,7 +127,11 @@ pub fn dominant_frequency(t: &[f64], y: &[f64]) -> Option<f64> {
     let (pm, pp) = (power(bw - dw), power(bw + dw));
     let den = pm - 2.0 * best + pp;
     // vertex of the parabola through the three samples, kept within one grid step
-    Some(if den < 0.0 { bw + (0.5 * dw * (pm - pp) / den).clamp(-dw, dw) } else { bw })
+    Some(if den < 0.0 {
+        bw + (0.5 * dw * (pm - pp) / den).clamp(-dw, dw)
+    } else {
+        bw
+    })
 }
 
 /// Summary statistics over the last half of a series: (mean, half peak-to-peak, ω).
@@ -191,7 +204,11 @@ pub fn write_outputs(dir: &Path, s: &Series, case: &Case) -> std::io::Result<()>
 fn font_available() -> bool {
     static ONCE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
     *ONCE.get_or_init(|| {
-        for p in ["/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf", "/usr/share/fonts/TTF/DejaVuSans.ttf", "/usr/share/fonts/dejavu/DejaVuSans.ttf"] {
+        for p in [
+            "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+            "/usr/share/fonts/TTF/DejaVuSans.ttf",
+            "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+        ] {
             if let Ok(bytes) = std::fs::read(p) {
                 let leaked: &'static [u8] = Box::leak(bytes.into_boxed_slice());
                 if plotters::style::register_font("sans-serif", plotters::style::FontStyle::Normal, leaked).is_ok() {
@@ -208,7 +225,10 @@ fn plot(path: &Path, s: &Series) -> Result<(), Box<dyn std::error::Error>> {
     let text = font_available();
     let root = BitMapBackend::new(path, (1000, 600)).into_drawing_area();
     root.fill(&WHITE)?;
-    let (t0, t1) = (s.t.first().copied().unwrap_or(0.0), s.t.last().copied().unwrap_or(1.0).max(1e-6));
+    let (t0, t1) = (
+        s.t.first().copied().unwrap_or(0.0),
+        s.t.last().copied().unwrap_or(1.0).max(1e-6),
+    );
     let (mut lo, mut hi) = (f64::MAX, f64::MIN);
     for c in &s.columns {
         for v in c.iter().filter(|v| v.is_finite()) {
@@ -221,7 +241,9 @@ fn plot(path: &Path, s: &Series) -> Result<(), Box<dyn std::error::Error>> {
     }
     let pad = 0.05 * (hi - lo).max(1e-3);
     let mut b = ChartBuilder::on(&root);
-    b.margin(15).x_label_area_size(if text { 40 } else { 5 }).y_label_area_size(if text { 60 } else { 5 });
+    b.margin(15)
+        .x_label_area_size(if text { 40 } else { 5 })
+        .y_label_area_size(if text { 60 } else { 5 });
     if text {
         b.caption("interface elevations (m above tank bottom)", ("sans-serif", 20));
     }
@@ -231,14 +253,25 @@ fn plot(path: &Path, s: &Series) -> Result<(), Box<dyn std::error::Error>> {
     }
     for (k, c) in s.columns.iter().enumerate() {
         let color = Palette99::pick(k).to_rgba();
-        let pts: Vec<(f64, f64)> = s.t.iter().zip(c).filter(|(_, v)| v.is_finite()).map(|(a, b)| (*a, *b)).collect();
+        let pts: Vec<(f64, f64)> =
+            s.t.iter()
+                .zip(c)
+                .filter(|(_, v)| v.is_finite())
+                .map(|(a, b)| (*a, *b))
+                .collect();
         let series = chart.draw_series(LineSeries::new(pts, color.stroke_width(2)))?;
         if text {
-            series.label(s.names[k].clone()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+            series
+                .label(s.names[k].clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
         }
     }
     if text {
-        chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()?;
     }
     root.present()?;
     Ok(())

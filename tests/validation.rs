@@ -65,7 +65,8 @@ fn run_hydrostatic(mut cfg: Config, seconds: f64) {
     assert_eq!(case.solver.particles.len(), n0, "particle count");
     let (len, hgt) = (cfg.tank.length, cfg.tank.height);
     let p = &case.solver.particles;
-    let inside = (0..p.len()).all(|i| p.x[i] >= 0.0 && p.x[i] <= len && p.z[i] >= 0.0 && p.z[i] <= hgt && p.x[i].is_finite());
+    let inside =
+        (0..p.len()).all(|i| p.x[i] >= 0.0 && p.x[i] <= len && p.z[i] >= 0.0 && p.z[i] <= hgt && p.x[i].is_finite());
     assert!(inside, "a particle left the tank");
     // pressures at each interface (band just below it) and at the bottom
     let mut zs: Vec<f64> = case.rest_levels[1..].iter().map(|z| z - dx).collect();
@@ -73,15 +74,28 @@ fn run_hydrostatic(mut cfg: Config, seconds: f64) {
     for z in zs {
         let (got, exact) = band_pressure(&case, z);
         let err = (got - exact).abs() / exact;
-        println!("hydrostatic: z = {z:.3} m  P = {got:.1} Pa  exact {exact:.1} Pa  error {:.2} %", 100.0 * err);
-        assert!(err < 0.03, "pressure at z = {z}: {got} vs {exact} ({:.2} %)", 100.0 * err);
+        println!(
+            "hydrostatic: z = {z:.3} m  P = {got:.1} Pa  exact {exact:.1} Pa  error {:.2} %",
+            100.0 * err
+        );
+        assert!(
+            err < 0.03,
+            "pressure at z = {z}: {got} vs {exact} ({:.2} %)",
+            100.0 * err
+        );
     }
     // interfaces flat: rms over probes of (elevation − rest level) at the end
     let ni = case.rest_levels.len();
     for k in 0..ni {
-        let dev: Vec<f64> = (0..5).map(|pi| s.columns[pi * ni + k].last().copied().unwrap() - case.rest_levels[k]).collect();
+        let dev: Vec<f64> = (0..5)
+            .map(|pi| s.columns[pi * ni + k].last().copied().unwrap() - case.rest_levels[k])
+            .collect();
         let rms = (dev.iter().map(|d| d * d).sum::<f64>() / dev.len() as f64).sqrt();
-        println!("hydrostatic: interface {k} rms deviation {:.4} m = {:.3} dx", rms, rms / dx);
+        println!(
+            "hydrostatic: interface {k} rms deviation {:.4} m = {:.3} dx",
+            rms,
+            rms / dx
+        );
         assert!(rms < 0.2 * dx, "interface {k} rms {rms} m");
     }
 }
@@ -123,7 +137,10 @@ fn c_standing_wave_frequency() {
     assert_eq!(s.diverged_at, None, "solver diverged");
     let w = dominant_frequency(&s.t, &s.columns[0]).unwrap();
     let err = (w - exact).abs() / exact;
-    println!("standing wave: omega = {w:.4} rad/s, exact {exact:.4} rad/s, error {:.2} %", 100.0 * err);
+    println!(
+        "standing wave: omega = {w:.4} rad/s, exact {exact:.4} rad/s, error {:.2} %",
+        100.0 * err
+    );
     assert!(err < 0.02, "omega {w} vs {exact}");
 }
 
@@ -166,11 +183,18 @@ fn g_dam_break_front() {
         }
         let p = &case.solver.particles;
         // front: the furthest particle within 2 dx of the bottom, plus half a spacing
-        let front = (0..p.len()).filter(|&i| p.z[i] < 2.0 * cfg.solver.dx).map(|i| p.x[i]).fold(0.0, f64::max) + 0.5 * cfg.solver.dx;
+        let front = (0..p.len())
+            .filter(|&i| p.z[i] < 2.0 * cfg.solver.dx)
+            .map(|i| p.x[i])
+            .fold(0.0, f64::max)
+            + 0.5 * cfg.solver.dx;
         let z = front / a;
         let err = (z - zref).abs() / zref;
         worst = worst.max(err);
-        println!("dam break: T = {tt:.2}  Z = {z:.3}  Martin & Moyce {zref:.2}  error {:.1} %", 100.0 * err);
+        println!(
+            "dam break: T = {tt:.2}  Z = {z:.3}  Martin & Moyce {zref:.2}  error {:.1} %",
+            100.0 * err
+        );
     }
     assert!(worst < 0.10, "worst front error {:.1} %", 100.0 * worst);
 }
@@ -195,18 +219,29 @@ fn b_static_tilt() {
         for k in 0..ni {
             let exact = case.rest_levels[k] + th.tan() * (xp - 0.5 * cfg.tank.length);
             let got = *s.columns[pi * ni + k].last().unwrap();
-            println!("tilt: probe {pi} interface {k}: {got:.4} m, exact {exact:.4} m, error {:.2} dx", (got - exact).abs() / dx);
+            println!(
+                "tilt: probe {pi} interface {k}: {got:.4} m, exact {exact:.4} m, error {:.2} dx",
+                (got - exact).abs() / dx
+            );
             assert!((got - exact).abs() < 0.3 * dx);
         }
     }
-    let weight: f64 = (0..3).map(|k| cfg.layers.density[k] * cfg.layers.thickness[k] * cfg.tank.length).sum::<f64>() * 9.81;
-    let last = s.loads[s.loads.len() - 10..].iter().fold([0.0; 3], |a, l| [a[0] + l[1] / 10.0, a[1] + l[2] / 10.0, a[2] + l[3] / 10.0]);
+    let weight: f64 = (0..3)
+        .map(|k| cfg.layers.density[k] * cfg.layers.thickness[k] * cfg.tank.length)
+        .sum::<f64>()
+        * 9.81;
+    let last = s.loads[s.loads.len() - 10..].iter().fold([0.0; 3], |a, l| {
+        [a[0] + l[1] / 10.0, a[1] + l[2] / 10.0, a[2] + l[3] / 10.0]
+    });
     let f = (last[0].powi(2) + last[1].powi(2)).sqrt();
     println!("tilt: |F| = {f:.1} N/m, weight {weight:.1} N/m");
     assert!((f - weight).abs() / weight < 0.02);
     let kin = case.motion.kinematics(case.solver.t);
     let wp = probe::wall_pressure_load(&case.solver, &kin);
-    println!("tilt: wall-pressure force ({:.1}, {:.1}) vs momentum balance ({:.1}, {:.1})", wp[0], wp[1], last[0], last[1]);
+    println!(
+        "tilt: wall-pressure force ({:.1}, {:.1}) vs momentum balance ({:.1}, {:.1})",
+        wp[0], wp[1], last[0], last[1]
+    );
 }
 
 /// Row d: the Molin tank started in the n = 1 in-phase internal mode (amplitude 0.02 m) at

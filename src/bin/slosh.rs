@@ -56,11 +56,16 @@ fn load(path: &PathBuf, dx: Option<f64>) -> Result<Config, String> {
 
 /// Process CPU time (user + system) in seconds, from /proc/self/stat.
 fn cpu_seconds() -> f64 {
-    let Ok(s) = std::fs::read_to_string("/proc/self/stat") else { return f64::NAN };
+    let Ok(s) = std::fs::read_to_string("/proc/self/stat") else {
+        return f64::NAN;
+    };
     let rest = s.rsplit(')').next().unwrap_or("");
     let f: Vec<&str> = rest.split_whitespace().collect();
     let tick = 100.0; // USER_HZ on Linux
-    match (f.get(11).and_then(|v| v.parse::<f64>().ok()), f.get(12).and_then(|v| v.parse::<f64>().ok())) {
+    match (
+        f.get(11).and_then(|v| v.parse::<f64>().ok()),
+        f.get(12).and_then(|v| v.parse::<f64>().ok()),
+    ) {
         (Some(u), Some(sy)) => (u + sy) / tick,
         _ => f64::NAN,
     }
@@ -70,7 +75,13 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.cmd {
         Cmd::Modes { config } => match load(&config, None) {
-            Ok(cfg) => match slosh::modes::format_table(&layer_specs(&cfg), &cfg.layers.names, cfg.tank.length, cfg.motion.gravity, 4) {
+            Ok(cfg) => match slosh::modes::format_table(
+                &layer_specs(&cfg),
+                &cfg.layers.names,
+                cfg.tank.length,
+                cfg.motion.gravity,
+                4,
+            ) {
                 Ok(t) => {
                     print!("{t}");
                     ExitCode::SUCCESS
@@ -85,7 +96,13 @@ fn main() -> ExitCode {
                 ExitCode::from(2)
             }
         },
-        Cmd::Run { config, duration, dx, out, quiet } => {
+        Cmd::Run {
+            config,
+            duration,
+            dx,
+            out,
+            quiet,
+        } => {
             let cfg = match load(&config, dx) {
                 Ok(c) => c,
                 Err(e) => {
@@ -109,7 +126,10 @@ fn main() -> ExitCode {
             if quiet {
                 bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
             }
-            bar.set_style(indicatif::ProgressStyle::with_template("{bar:40} {msg} ETA {eta}").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
+            bar.set_style(
+                indicatif::ProgressStyle::with_template("{bar:40} {msg} ETA {eta}")
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
             let start = std::time::Instant::now();
             let series = slosh::run::simulate(&mut case, dur, |t, _| {
                 bar.set_position((t * 1000.0) as u64);
@@ -125,13 +145,27 @@ fn main() -> ExitCode {
                 eprintln!("error: the solver diverged at t = {t:.3} s (a particle exceeded 20 m/s or the state became non-finite); outputs up to then are in {}", out.display());
                 return ExitCode::from(3);
             }
-            println!("{} particles, {} steps, {:.2} s simulated in {:.2} s (RTF {:.3}); outputs in {}", series.particles_start, series.steps, dur, series.wall_seconds, dur / series.wall_seconds, out.display());
+            println!(
+                "{} particles, {} steps, {:.2} s simulated in {:.2} s (RTF {:.3}); outputs in {}",
+                series.particles_start,
+                series.steps,
+                dur,
+                series.wall_seconds,
+                dur / series.wall_seconds,
+                out.display()
+            );
             ExitCode::SUCCESS
         }
         Cmd::Bench { configs, duration } => {
             println!("| case | dx (m) | particles | mean dt (s) | steps/s | real-time factor | CPU-s per sim-s | mean PPE iters | ns per particle-step |");
             println!("|---|---|---|---|---|---|---|---|---|");
-            for (name, dx) in [("molin_roll", 0.02), ("molin_roll", 0.01), ("molin_roll", 0.005), ("peer_sway", 0.02), ("peer_sway", 0.01)] {
+            for (name, dx) in [
+                ("molin_roll", 0.02),
+                ("molin_roll", 0.01),
+                ("molin_roll", 0.005),
+                ("peer_sway", 0.02),
+                ("peer_sway", 0.01),
+            ] {
                 let path = configs.join(format!("{name}.yaml"));
                 let cfg = match load(&path, None).and_then(|mut c| {
                     // keep the configured Courant-like ratio dt/dx at every resolution
@@ -160,7 +194,9 @@ fn main() -> ExitCode {
                 let steps = s.steps as f64;
                 let dur = match s.diverged_at {
                     Some(t) => {
-                        eprintln!("warning: {name} at dx = {dx} diverged at t = {t:.2} s; rates are over the steps before it");
+                        eprintln!(
+                            "warning: {name} at dx = {dx} diverged at t = {t:.2} s; rates are over the steps before it"
+                        );
                         t
                     }
                     None => dur,

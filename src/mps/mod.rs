@@ -289,14 +289,46 @@ struct Work {
 }
 
 impl Solver {
-    pub fn new(geom: Geometry, phases: Vec<Phase>, interfaces: Vec<Interface>, params: Params, particles: Particles) -> Self {
+    pub fn new(
+        geom: Geometry,
+        phases: Vec<Phase>,
+        interfaces: Vec<Interface>,
+        params: Params,
+        particles: Particles,
+    ) -> Self {
         let l0 = params.dx;
         let (n0, _) = kernel::lattice_constants(l0, params.re * l0);
         let (n0_lap, lambda_lap) = kernel::lattice_constants(l0, params.re_lap * l0);
         let f0 = kernel::surface_asymmetry(l0, params.re * l0);
-        let consts = Constants { n0, n0_lap, lambda_lap, f0, re: params.re * l0, re_lap: params.re_lap * l0, rs: params.rs * l0 };
-        let detector = Box::new(Asymmetry { n0, f0, n_low: params.surface_n_low, n_high: params.surface_n_high, f_ratio: params.surface_f });
-        Self { geom, phases, interfaces, params, particles, t: 0.0, consts, linear: Box::new(JacobiCg::default()), last_dt: 0.0, detector, w: Work::default() }
+        let consts = Constants {
+            n0,
+            n0_lap,
+            lambda_lap,
+            f0,
+            re: params.re * l0,
+            re_lap: params.re_lap * l0,
+            rs: params.rs * l0,
+        };
+        let detector = Box::new(Asymmetry {
+            n0,
+            f0,
+            n_low: params.surface_n_low,
+            n_high: params.surface_n_high,
+            f_ratio: params.surface_f,
+        });
+        Self {
+            geom,
+            phases,
+            interfaces,
+            params,
+            particles,
+            t: 0.0,
+            consts,
+            linear: Box::new(JacobiCg::default()),
+            last_dt: 0.0,
+            detector,
+            w: Work::default(),
+        }
     }
 
     /// Replaces the PPE solver.
@@ -386,7 +418,11 @@ impl Solver {
         w.aw.extend_from_slice(v);
         for l in &w.links {
             let s = l.src as usize;
-            let (bu, bw) = if l.vel_sign < 0.0 && body_dt != 0.0 { (body_dt * w.fx[s], body_dt * w.fz[s]) } else { (0.0, 0.0) };
+            let (bu, bw) = if l.vel_sign < 0.0 && body_dt != 0.0 {
+                (body_dt * w.fx[s], body_dt * w.fz[s])
+            } else {
+                (0.0, 0.0)
+            };
             w.au.push(l.vel_sign * (u[s] - bu) + bu);
             w.aw.push(l.vel_sign * (v[s] - bw) + bw);
         }
@@ -408,7 +444,11 @@ impl Solver {
         ap.extend_from_slice(p);
         for l in &w.links {
             let s = l.src as usize;
-            let c = if offset { w.rho[s] * (w.fx[s] * l.dr[0] + w.fz[s] * l.dr[1]) } else { 0.0 };
+            let c = if offset {
+                w.rho[s] * (w.fx[s] * l.dr[0] + w.fz[s] * l.dr[1])
+            } else {
+                0.0
+            };
             ap.push(p[s] + c);
         }
         ap
@@ -454,7 +494,10 @@ impl Solver {
         let c = self.consts;
         let prm = self.params.clone();
         let l0 = prm.dx;
-        let mut stats = StepStats { dt, ..Default::default() };
+        let mut stats = StepStats {
+            dt,
+            ..Default::default()
+        };
         self.last_dt = dt;
 
         // ---- stage 1: explicit forces at rⁿ ----
@@ -488,7 +531,11 @@ impl Solver {
                         den += wij;
                     }
                 }
-                if mixed { num / den } else { own }
+                if mixed {
+                    num / den
+                } else {
+                    own
+                }
             });
         }
         for i in 0..nf {
@@ -507,7 +554,8 @@ impl Solver {
             ];
         }
         {
-            let (ax, az, au, aw, aph, nl, rho, fx, fz) = (&w.ax, &w.az, &w.au, &w.aw, &w.aphase, &w.nl, &w.rho, &w.fx, &w.fz);
+            let (ax, az, au, aw, aph, nl, rho, fx, fz) =
+                (&w.ax, &w.az, &w.au, &w.aw, &w.aphase, &w.nl, &w.rho, &w.fx, &w.fz);
             let coef = 2.0 * DIM / (c.lambda_lap * c.n0_lap);
             let interfaces = &self.interfaces;
             let tension_on = prm.tension && interfaces.iter().any(|f| f.sigma != 0.0);
@@ -521,7 +569,11 @@ impl Solver {
                     let wij = weight(r, c.re_lap);
                     if wij > 0.0 {
                         let muj = phases[aph[j] as usize].viscosity;
-                        let mij = if mui + muj > 0.0 { 2.0 * mui * muj / (mui + muj) } else { 0.0 };
+                        let mij = if mui + muj > 0.0 {
+                            2.0 * mui * muj / (mui + muj)
+                        } else {
+                            0.0
+                        };
                         vx += mij * (au[j] - au[i]) * wij;
                         vz += mij * (aw[j] - aw[i]) * wij;
                     }
@@ -574,7 +626,11 @@ impl Solver {
                         dv += ((au[j] - au[i]) * dx + (aw[j] - aw[i]) * dz) / r2 * wij;
                     }
                 }
-                let fabs = if n > 0.0 { DIM / n * (fx * fx + fz * fz).sqrt() } else { 0.0 };
+                let fabs = if n > 0.0 {
+                    DIM / n * (fx * fx + fz * fz).sqrt()
+                } else {
+                    0.0
+                };
                 (n, det.is_surface(n, fabs), DIM / c.n0 * dv)
             });
             for (i, (n, s, d)) in tmp.into_iter().enumerate() {
@@ -589,7 +645,9 @@ impl Solver {
             let scale = c.lambda_lap * c.n0_lap / (2.0 * DIM);
             let air = prm.virtual_air;
             let split = prm.split_density_correction;
-            let (ax, az, nl, links, surf, rho, fx, fz, nd, div) = (&w.ax, &w.az, &w.nl, &w.links, &w.surface, &w.rho, &w.fx, &w.fz, &w.nd, &w.div);
+            let (ax, az, nl, links, surf, rho, fx, fz, nd, div) = (
+                &w.ax, &w.az, &w.nl, &w.links, &w.surface, &w.rho, &w.fx, &w.fz, &w.nd, &w.div,
+            );
             let mat = &mut w.mat;
             mat.diag.clear();
             mat.start.clear();
@@ -620,8 +678,17 @@ impl Solver {
                         continue;
                     }
                     nlap += wij;
-                    let rj = if j < nf { rho[j] } else { rho[links[j - nf].src as usize] };
-                    let wij = wij * if prm.variable_density_ppe { 2.0 / (rho[i] + rj) } else { 1.0 / rho[i] };
+                    let rj = if j < nf {
+                        rho[j]
+                    } else {
+                        rho[links[j - nf].src as usize]
+                    };
+                    let wij = wij
+                        * if prm.variable_density_ppe {
+                            2.0 / (rho[i] + rj)
+                        } else {
+                            1.0 / rho[i]
+                        };
                     d += wij;
                     // A ghost's pressure is its source's plus the hydrostatic offset ρ f·dr
                     // (the same as in the gradient). The body-force part of u* is not
@@ -674,7 +741,9 @@ impl Solver {
                 w.pnew[i] = 0.0;
             }
         }
-        stats.ppe = self.linear.solve(&w.mat, &w.rhs, &mut w.pnew, prm.ppe_tol, prm.ppe_max_iter);
+        stats.ppe = self
+            .linear
+            .solve(&w.mat, &w.rhs, &mut w.pnew, prm.ppe_tol, prm.ppe_max_iter);
         let pdiv: Vec<f64> = w.pnew.iter().map(|&v| finite(v)).collect();
         let pdens: Vec<f64> = if prm.split_density_correction {
             let mut pd = w.pdens_prev.clone();
@@ -684,7 +753,9 @@ impl Solver {
                     pd[i] = 0.0;
                 }
             }
-            let st = self.linear.solve(&w.mat, &w.rhs_d, &mut pd, prm.ppe_tol, prm.ppe_max_iter);
+            let st = self
+                .linear
+                .solve(&w.mat, &w.rhs_d, &mut pd, prm.ppe_tol, prm.ppe_max_iter);
             stats.ppe.iterations += st.iterations;
             stats.ppe.residual = stats.ppe.residual.max(st.residual);
             stats.ppe.converged &= st.converged;
@@ -735,7 +806,15 @@ impl Solver {
         }
         let (w, p) = (&mut self.w, &mut self.particles);
         let _ = w;
-        stats.clamped = walls::guard(&self.geom, 0.1 * l0, &mut p.x, &mut p.z, &mut p.u, &mut p.w, prm.wall_guard);
+        stats.clamped = walls::guard(
+            &self.geom,
+            0.1 * l0,
+            &mut p.x,
+            &mut p.z,
+            &mut p.u,
+            &mut p.w,
+            prm.wall_guard,
+        );
         self.t += dt;
         let v = self.max_speed();
         stats.diverged = !(v <= prm.divergence_speed) || !stats.ppe.residual.is_finite();
@@ -805,25 +884,17 @@ impl Solver {
         let p = &self.particles;
         let phases = &self.phases;
         let nl = &self.w.nl;
-        let links = &self.w.links;
         let mut dv: Vec<[f64; 3]> = vec![[0.0; 3]; nf];
         par::fill(&mut dv, |i| {
             let mi = phases[p.phase[i] as usize].density;
             let (mut du, mut dw, mut hits) = (0.0, 0.0, 0.0);
             for &j in nl.of(i) {
                 let j = j as usize;
-                // partner state: a fluid particle, or a mirrored ghost of the final positions
-                let (xj, zj, uj, wj, mj) = if j < nf {
-                    (p.x[j], p.z[j], p.u[j], p.w[j], phases[p.phase[j] as usize].density)
-                } else {
-                    let l = &links[j - nf];
-                    let s = l.src as usize;
-                    // ghost position follows its source: image = source + displacement at r*
-                    let gx = self.w.ax[j] - self.w.ax[s] + p.x[s];
-                    let gz = self.w.az[j] - self.w.az[s] + p.z[s];
-                    let _ = (gx, gz);
-                    continue; // walls are handled by the wall guard and ghost pressure
-                };
+                // fluid partners only: walls are handled by the ghost pressure and the guard
+                if j >= nf {
+                    continue;
+                }
+                let (xj, zj, uj, wj, mj) = (p.x[j], p.z[j], p.u[j], p.w[j], phases[p.phase[j] as usize].density);
                 let (dx, dz) = (xj - p.x[i], zj - p.z[i]);
                 let r2 = dx * dx + dz * dz;
                 if r2 >= rc * rc || r2 == 0.0 {
@@ -868,7 +939,17 @@ fn inv_rho(arho: &[f64], i: usize, j: usize, pair: bool) -> f64 {
 /// Eq. 5 as printed: `(d/n⁰) Σ (P_j − P_i,min) r_ij/r_ij² W`, P_min over the neighbours
 /// within r_e and the particle itself.
 #[allow(clippy::too_many_arguments)]
-fn pmin_gradient(i: usize, ax: &[f64], az: &[f64], ap: &[f64], arho: &[f64], pair: bool, nl: &NeighbourList, re: f64, n0: f64) -> [f64; 2] {
+fn pmin_gradient(
+    i: usize,
+    ax: &[f64],
+    az: &[f64],
+    ap: &[f64],
+    arho: &[f64],
+    pair: bool,
+    nl: &NeighbourList,
+    re: f64,
+    n0: f64,
+) -> [f64; 2] {
     let mut pmin = ap[i];
     for &j in nl.of(i) {
         let j = j as usize;
@@ -896,7 +977,16 @@ fn pmin_gradient(i: usize, ax: &[f64], az: &[f64], ap: &[f64], arho: &[f64], pai
 /// arrangement, so the hydrostatic balance does not depend on particle disorder. `None` when
 /// the neighbourhood is degenerate (C_i near singular).
 #[allow(clippy::too_many_arguments)]
-fn corrected_gradient(i: usize, ax: &[f64], az: &[f64], ap: &[f64], arho: &[f64], pair: bool, nl: &NeighbourList, re: f64) -> Option<[f64; 2]> {
+fn corrected_gradient(
+    i: usize,
+    ax: &[f64],
+    az: &[f64],
+    ap: &[f64],
+    arho: &[f64],
+    pair: bool,
+    nl: &NeighbourList,
+    re: f64,
+) -> Option<[f64; 2]> {
     let (mut axx, mut axz, mut azz, mut bx, mut bz) = (0.0, 0.0, 0.0, 0.0, 0.0);
     for &j in nl.of(i) {
         let j = j as usize;
@@ -924,7 +1014,16 @@ fn corrected_gradient(i: usize, ax: &[f64], az: &[f64], ap: &[f64], arho: &[f64]
 /// CCSF force per unit volume on fluid particle `i` (Eqs. 10–16), summed over the
 /// interfaces its phase belongs to.
 #[allow(clippy::too_many_arguments)]
-fn tension_force(i: usize, ax: &[f64], az: &[f64], aph: &[u8], nl: &NeighbourList, interfaces: &[Interface], rs: f64, l0: f64) -> [f64; 2] {
+fn tension_force(
+    i: usize,
+    ax: &[f64],
+    az: &[f64],
+    aph: &[u8],
+    nl: &NeighbourList,
+    interfaces: &[Interface],
+    rs: f64,
+    l0: f64,
+) -> [f64; 2] {
     let pi = aph[i];
     let a = 18.0 / (rs * rs);
     let mut out = [0.0; 2];
@@ -966,7 +1065,14 @@ fn tension_force(i: usize, ax: &[f64], az: &[f64], aph: &[u8], nl: &NeighbourLis
             // void fraction f = 1 − l0² Σ G: derivatives are −l0² times those of Σ G
             None => {
                 let s = l0 * l0;
-                [1.0 - s * den.s, -s * den.sx, -s * den.sz, -s * den.sxx, -s * den.sxz, -s * den.szz]
+                [
+                    1.0 - s * den.s,
+                    -s * den.sx,
+                    -s * den.sz,
+                    -s * den.sxx,
+                    -s * den.sxz,
+                    -s * den.szz,
+                ]
             }
             Some(_) if touches => tension::quotient(&num, &den),
             Some(_) => continue,

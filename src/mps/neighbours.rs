@@ -124,7 +124,15 @@ impl CellGrid {
 }
 
 /// Builds the neighbour list of the first `rows` points among all of `x`, `z`.
-pub fn build(grid: &mut CellGrid, list: &mut NeighbourList, x: &[f64], z: &[f64], rows: usize, radius: f64, bounds: [f64; 4]) {
+pub fn build(
+    grid: &mut CellGrid,
+    list: &mut NeighbourList,
+    x: &[f64],
+    z: &[f64],
+    rows: usize,
+    radius: f64,
+    bounds: [f64; 4],
+) {
     grid.build(x, z, radius, bounds);
     let grid = &*grid;
     let mut counts = vec![0usize; rows];

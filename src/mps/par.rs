@@ -17,18 +17,17 @@ pub fn fill<T: Send, F: Fn(usize) -> T + Sync + Send>(out: &mut [T], f: F) {
 }
 
 /// `f(i, &mut a[i], &mut b[i])` for every i.
-pub fn for_each2<A: Send, B: Send, F: Fn(usize, &mut A, &mut B) + Sync + Send>(
-    a: &mut [A],
-    b: &mut [B],
-    f: F,
-) {
+pub fn for_each2<A: Send, B: Send, F: Fn(usize, &mut A, &mut B) + Sync + Send>(a: &mut [A], b: &mut [B], f: F) {
     #[cfg(feature = "parallel")]
     a.par_iter_mut()
         .zip(b.par_iter_mut())
         .enumerate()
         .for_each(|(i, (x, y))| f(i, x, y));
     #[cfg(not(feature = "parallel"))]
-    a.iter_mut().zip(b.iter_mut()).enumerate().for_each(|(i, (x, y))| f(i, x, y));
+    a.iter_mut()
+        .zip(b.iter_mut())
+        .enumerate()
+        .for_each(|(i, (x, y))| f(i, x, y));
 }
 
 /// Deterministic sum of `f(i)` for i in 0..n.

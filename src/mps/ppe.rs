@@ -63,11 +63,18 @@ impl LinearSolver for JacobiCg {
         for v in [&mut self.r, &mut self.z, &mut self.p, &mut self.q, &mut self.inv_d] {
             v.resize(n, 0.0);
         }
-        par::fill(&mut self.inv_d, |i| if a.diag[i] != 0.0 { 1.0 / a.diag[i] } else { 1.0 });
+        par::fill(
+            &mut self.inv_d,
+            |i| if a.diag[i] != 0.0 { 1.0 / a.diag[i] } else { 1.0 },
+        );
         let bnorm = par::sum(n, |i| b[i] * b[i]).sqrt();
         if bnorm == 0.0 {
             x.iter_mut().for_each(|v| *v = 0.0);
-            return SolveStats { iterations: 0, residual: 0.0, converged: true };
+            return SolveStats {
+                iterations: 0,
+                residual: 0.0,
+                converged: true,
+            };
         }
         a.matvec(x, &mut self.q);
         {
@@ -77,7 +84,11 @@ impl LinearSolver for JacobiCg {
         let mut rnorm = par::sum(n, |i| self.r[i] * self.r[i]).sqrt();
         let mut it = 0;
         if rnorm / bnorm <= rel_tol {
-            return SolveStats { iterations: 0, residual: rnorm / bnorm, converged: true };
+            return SolveStats {
+                iterations: 0,
+                residual: rnorm / bnorm,
+                converged: true,
+            };
         }
         {
             let (r, d) = (&self.r, &self.inv_d);
@@ -114,7 +125,11 @@ impl LinearSolver for JacobiCg {
             par::for_each2(&mut self.p, &mut self.z, |_, pi, zi| *pi = *zi + beta * *pi);
         }
         let res = rnorm / bnorm;
-        SolveStats { iterations: it, residual: res, converged: res <= rel_tol }
+        SolveStats {
+            iterations: it,
+            residual: res,
+            converged: res <= rel_tol,
+        }
     }
 }
 
@@ -124,7 +139,11 @@ mod tests {
 
     /// 1-D Dirichlet Laplacian, a classic SPD test matrix.
     fn lap1d(n: usize) -> SparseSym {
-        let mut a = SparseSym { diag: vec![2.0; n], start: vec![0], ..Default::default() };
+        let mut a = SparseSym {
+            diag: vec![2.0; n],
+            start: vec![0],
+            ..Default::default()
+        };
         for i in 0..n {
             if i > 0 {
                 a.col.push((i - 1) as u32);

@@ -77,10 +77,15 @@ mod tests {
         let rs = 4.0 * l0;
         let a = 18.0 / (rs * rs);
         let m = (rad / l0) as i64 + 8;
-        let pts: Vec<(f64, f64)> = (-m..=m).flat_map(|i| (-m..=m).map(move |j| (i as f64 * l0, j as f64 * l0))).collect();
+        let pts: Vec<(f64, f64)> = (-m..=m)
+            .flat_map(|i| (-m..=m).map(move |j| (i as f64 * l0, j as f64 * l0)))
+            .collect();
         let inside = |x: f64, z: f64| (x * x + z * z).sqrt() < rad;
         let (mut sum, mut n) = (0.0, 0);
-        for &(px, pz) in pts.iter().filter(|p| inside(p.0, p.1) && (p.0 * p.0 + p.1 * p.1).sqrt() > rad - l0) {
+        for &(px, pz) in pts
+            .iter()
+            .filter(|p| inside(p.0, p.1) && (p.0 * p.0 + p.1 * p.1).sqrt() > rad - l0)
+        {
             let (mut num, mut den) = (Moments::default(), Moments::default());
             for &(x, z) in &pts {
                 let (xi, ze) = (px - x, pz - z);
@@ -101,6 +106,9 @@ mod tests {
             n += 1;
         }
         let kr = sum / n as f64 * rad;
-        assert!(n > 50 && (kr - 1.0).abs() < 0.1, "mean kappa R = {kr} over {n} particles");
+        assert!(
+            n > 50 && (kr - 1.0).abs() < 0.1,
+            "mean kappa R = {kr} over {n} particles"
+        );
     }
 }

@@ -59,8 +59,20 @@ pub fn make_ghosts(geom: &Geometry, radius: f64, x: &mut Vec<f64>, z: &mut Vec<f
         let near_top = bz > geom.height - radius;
         let near_left = !geom.periodic_x && bx < radius;
         let near_right = !geom.periodic_x && bx > geom.length - radius;
-        let mx = if near_left { Some(-bx) } else if near_right { Some(2.0 * geom.length - bx) } else { None };
-        let mz = if near_bottom { Some(-bz) } else if near_top { Some(2.0 * geom.height - bz) } else { None };
+        let mx = if near_left {
+            Some(-bx)
+        } else if near_right {
+            Some(2.0 * geom.length - bx)
+        } else {
+            None
+        };
+        let mz = if near_bottom {
+            Some(-bz)
+        } else if near_top {
+            Some(2.0 * geom.height - bz)
+        } else {
+            None
+        };
         if let Some(gx) = mx {
             push(x, z, links, gx, bz, src, -1.0, [gx - bx, 0.0]);
         }
@@ -75,16 +87,37 @@ pub fn make_ghosts(geom: &Geometry, radius: f64, x: &mut Vec<f64>, z: &mut Vec<f
 
 #[allow(clippy::too_many_arguments)]
 #[inline]
-fn push(x: &mut Vec<f64>, z: &mut Vec<f64>, links: &mut Vec<GhostLink>, gx: f64, gz: f64, src: usize, vel_sign: f64, dr: [f64; 2]) {
+fn push(
+    x: &mut Vec<f64>,
+    z: &mut Vec<f64>,
+    links: &mut Vec<GhostLink>,
+    gx: f64,
+    gz: f64,
+    src: usize,
+    vel_sign: f64,
+    dr: [f64; 2],
+) {
     x.push(gx);
     z.push(gz);
-    links.push(GhostLink { src: src as u32, vel_sign, dr });
+    links.push(GhostLink {
+        src: src as u32,
+        vel_sign,
+        dr,
+    });
 }
 
 /// Keeps particles inside the tank ("wall guard", a named stability aid outside the paper):
 /// a particle that crossed a wall is reflected back to the fluid side and its normal velocity
 /// reversed; in a periodic channel x is wrapped. Returns how many particles were clamped.
-pub fn guard(geom: &Geometry, margin: f64, x: &mut [f64], z: &mut [f64], u: &mut [f64], w: &mut [f64], enabled: bool) -> usize {
+pub fn guard(
+    geom: &Geometry,
+    margin: f64,
+    x: &mut [f64],
+    z: &mut [f64],
+    u: &mut [f64],
+    w: &mut [f64],
+    enabled: bool,
+) -> usize {
     let mut clamped = 0;
     for i in 0..x.len() {
         if geom.periodic_x {
@@ -131,14 +164,24 @@ mod tests {
 
     #[test]
     fn mirror_distances_are_symmetric() {
-        let g = Geometry { length: 1.0, height: 0.5, periodic_x: false };
+        let g = Geometry {
+            length: 1.0,
+            height: 0.5,
+            periodic_x: false,
+        };
         let mut x = vec![0.01, 0.03, 0.02, 0.97, 0.04];
         let mut z = vec![0.02, 0.01, 0.48, 0.015, 0.03];
         let mut links = vec![];
         make_ghosts(&g, 0.05, &mut x, &mut z, &mut links);
         let nf = 5;
         // a ghost is identified by (source, which wall side in x, which in z)
-        let key = |k: usize| (links[k].src, (x[nf + k] < 0.0, x[nf + k] > 1.0), (z[nf + k] < 0.0, z[nf + k] > 0.5));
+        let key = |k: usize| {
+            (
+                links[k].src,
+                (x[nf + k] < 0.0, x[nf + k] > 1.0),
+                (z[nf + k] < 0.0, z[nf + k] > 0.5),
+            )
+        };
         let dist = |a: usize, k: usize| ((x[a] - x[nf + k]).powi(2) + (z[a] - z[nf + k]).powi(2)).sqrt();
         let mut pairs = 0;
         for k in 0..links.len() {
@@ -158,14 +201,25 @@ mod tests {
 
     #[test]
     fn guard_reflects_and_wraps() {
-        let g = Geometry { length: 1.0, height: 1.0, periodic_x: false };
+        let g = Geometry {
+            length: 1.0,
+            height: 1.0,
+            periodic_x: false,
+        };
         let (mut x, mut z, mut u, mut w) = (vec![-0.01, 0.5], vec![0.5, 1.02], vec![-1.0, 0.0], vec![0.0, 2.0]);
         assert_eq!(guard(&g, 0.0, &mut x, &mut z, &mut u, &mut w, true), 2);
         assert!((x[0] - 0.01).abs() < 1e-15 && u[0] == 1.0);
         assert!((z[1] - 0.98).abs() < 1e-12 && w[1] == -2.0);
-        let gp = Geometry { length: 1.0, height: 1.0, periodic_x: true };
+        let gp = Geometry {
+            length: 1.0,
+            height: 1.0,
+            periodic_x: true,
+        };
         let mut x = vec![1.05];
-        assert_eq!(guard(&gp, 0.0, &mut x, &mut vec![0.5], &mut vec![0.0], &mut vec![0.0], true), 0);
+        assert_eq!(
+            guard(&gp, 0.0, &mut x, &mut vec![0.5], &mut vec![0.0], &mut vec![0.0], true),
+            0
+        );
         assert!((x[0] - 0.05).abs() < 1e-12);
     }
 }
