@@ -262,6 +262,50 @@ fn d_molin_in_phase_mode() {
     assert!((w - 1.8304).abs() / 1.8304 < 0.03);
 }
 
+/// Row e: two-phase channel flow. A periodic channel tilted by 0.5° (gravity drives the flow
+/// along x), two layers 0.05 m deep each, viscosities 10 Pa·s (bottom) and 20 Pa·s (top,
+/// ratio 2), dx = 0.005 m, 3 s (five viscous times). Steady profile
+/// u(z) = ∫₀ᶻ τ/μ dz', τ = ρ g sinθ (H − z), compared row by row: within 5 % of u_max.
+#[test]
+fn e_two_phase_channel_flow() {
+    let mut cfg = molin(0.005, 2e-4);
+    cfg.tank.length = 0.1;
+    cfg.tank.height = 0.2;
+    cfg.tank.periodic_x = true;
+    layers(&mut cfg, &["top", "bottom"], &[1000.0, 1000.1], &[20.0, 10.0], &[0.05, 0.05], &[0.0, 0.0]);
+    cfg.motion.tilt_deg = 0.5;
+    cfg.initial.equilibrium = false;
+    cfg.probes.x = vec![0.05];
+    let mut case = Case::new(&cfg).unwrap();
+    let s = simulate(&mut case, 3.0, |_, _| {});
+    assert_eq!(s.diverged_at, None, "solver diverged");
+    let (h, h1) = (0.1, 0.05);
+    let gs = 9.81 * 0.5f64.to_radians().sin();
+    let analytic = |z: f64| {
+        let tau_int = |a: f64, b: f64| 1000.0 * gs * (h * (b - a) - 0.5 * (b * b - a * a));
+        if z < h1 {
+            tau_int(0.0, z) / 10.0
+        } else {
+            tau_int(0.0, h1) / 10.0 + tau_int(h1, z) / 20.0
+        }
+    };
+    let umax = analytic(h);
+    let p = &case.solver.particles;
+    let mut worst: f64 = 0.0;
+    for row in 0..20 {
+        let z = (row as f64 + 0.5) * 0.005;
+        let us: Vec<f64> = (0..p.len()).filter(|&i| (p.z[i] - z).abs() < 0.0025).map(|i| p.u[i]).collect();
+        if us.is_empty() {
+            continue;
+        }
+        let u = us.iter().sum::<f64>() / us.len() as f64;
+        let err = (u - analytic(z)).abs() / umax;
+        worst = worst.max(err);
+        println!("channel: z = {z:.4} m  u = {u:.5} m/s  analytic {:.5}  error {:.1} % of u_max", analytic(z), 100.0 * err);
+    }
+    assert!(worst < 0.05, "worst profile error {:.1} % of u_max", 100.0 * worst);
+}
+
 /// Row i: the same case run twice gives bit-identical probes.csv.
 #[test]
 fn i_determinism() {
