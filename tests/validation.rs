@@ -306,6 +306,42 @@ fn e_two_phase_channel_flow() {
     assert!(worst < 0.05, "worst profile error {:.1} % of u_max", 100.0 * worst);
 }
 
+/// Row f: CCSF. A square patch (side 0.06 m) of liquid B inside liquid A, no gravity,
+/// σ = 1 N/m, dx = 0.004 m, 1 s: the pressure jump between the patch core and the
+/// surrounding liquid is within 15 % of σ/R, R = side/√π (the circle of equal area).
+#[test]
+#[ignore = "fails: measured — the solver diverges at t = 0.09 s"]
+fn f_ccsf_pressure_jump() {
+    let dx = 0.004;
+    let mut cfg = molin(dx, 5e-4);
+    cfg.tank.length = 0.2;
+    cfg.tank.height = 0.24;
+    layers(&mut cfg, &["a", "b"], &[1000.0, 1000.1], &[0.05, 0.05], &[0.1, 0.1], &[0.0, 1.0]);
+    cfg.motion.gravity = 0.0;
+    cfg.probes.x = vec![0.1];
+    let mut case = Case::new(&cfg).unwrap();
+    let (cx, cz, half) = (0.1, 0.1, 0.03);
+    let p = &mut case.solver.particles;
+    for i in 0..p.len() {
+        p.phase[i] = if (p.x[i] - cx).abs() < half && (p.z[i] - cz).abs() < half { 1 } else { 0 };
+    }
+    let s = simulate(&mut case, 1.0, |_, _| {});
+    assert_eq!(s.diverged_at, None, "solver diverged");
+    let p = &case.solver.particles;
+    let r_eq = 2.0 * half / std::f64::consts::PI.sqrt();
+    let mean = |sel: &dyn Fn(usize) -> bool| {
+        let v: Vec<f64> = (0..p.len()).filter(|&i| sel(i)).map(|i| p.p[i]).collect();
+        v.iter().sum::<f64>() / v.len().max(1) as f64
+    };
+    let d = |i: usize| ((p.x[i] - cx).powi(2) + (p.z[i] - cz).powi(2)).sqrt();
+    let inside = mean(&|i| p.phase[i] == 1 && d(i) < 0.5 * r_eq);
+    let outside = mean(&|i| p.phase[i] == 0 && d(i) > 1.5 * r_eq && d(i) < 2.2 * r_eq);
+    let exact = 1.0 / r_eq;
+    let jump = inside - outside;
+    println!("ccsf: P inside {inside:.2} Pa, outside {outside:.2} Pa, jump {jump:.2} Pa, sigma/R {exact:.2} Pa");
+    assert!((jump - exact).abs() / exact < 0.15, "jump {jump} vs {exact}");
+}
+
 /// Row i: the same case run twice gives bit-identical probes.csv.
 #[test]
 fn i_determinism() {
