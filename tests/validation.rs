@@ -272,7 +272,14 @@ fn e_two_phase_channel_flow() {
     cfg.tank.length = 0.1;
     cfg.tank.height = 0.2;
     cfg.tank.periodic_x = true;
-    layers(&mut cfg, &["top", "bottom"], &[1000.0, 1000.1], &[20.0, 10.0], &[0.05, 0.05], &[0.0, 0.0]);
+    layers(
+        &mut cfg,
+        &["top", "bottom"],
+        &[1000.0, 1000.1],
+        &[20.0, 10.0],
+        &[0.05, 0.05],
+        &[0.0, 0.0],
+    );
     cfg.motion.tilt_deg = 0.5;
     cfg.initial.equilibrium = false;
     cfg.probes.x = vec![0.05];
@@ -294,14 +301,21 @@ fn e_two_phase_channel_flow() {
     let mut worst: f64 = 0.0;
     for row in 0..20 {
         let z = (row as f64 + 0.5) * 0.005;
-        let us: Vec<f64> = (0..p.len()).filter(|&i| (p.z[i] - z).abs() < 0.0025).map(|i| p.u[i]).collect();
+        let us: Vec<f64> = (0..p.len())
+            .filter(|&i| (p.z[i] - z).abs() < 0.0025)
+            .map(|i| p.u[i])
+            .collect();
         if us.is_empty() {
             continue;
         }
         let u = us.iter().sum::<f64>() / us.len() as f64;
         let err = (u - analytic(z)).abs() / umax;
         worst = worst.max(err);
-        println!("channel: z = {z:.4} m  u = {u:.5} m/s  analytic {:.5}  error {:.1} % of u_max", analytic(z), 100.0 * err);
+        println!(
+            "channel: z = {z:.4} m  u = {u:.5} m/s  analytic {:.5}  error {:.1} % of u_max",
+            analytic(z),
+            100.0 * err
+        );
     }
     assert!(worst < 0.05, "worst profile error {:.1} % of u_max", 100.0 * worst);
 }
@@ -316,14 +330,25 @@ fn f_ccsf_pressure_jump() {
     let mut cfg = molin(dx, 5e-4);
     cfg.tank.length = 0.2;
     cfg.tank.height = 0.24;
-    layers(&mut cfg, &["a", "b"], &[1000.0, 1000.1], &[0.05, 0.05], &[0.1, 0.1], &[0.0, 1.0]);
+    layers(
+        &mut cfg,
+        &["a", "b"],
+        &[1000.0, 1000.1],
+        &[0.05, 0.05],
+        &[0.1, 0.1],
+        &[0.0, 1.0],
+    );
     cfg.motion.gravity = 0.0;
     cfg.probes.x = vec![0.1];
     let mut case = Case::new(&cfg).unwrap();
     let (cx, cz, half) = (0.1, 0.1, 0.03);
     let p = &mut case.solver.particles;
     for i in 0..p.len() {
-        p.phase[i] = if (p.x[i] - cx).abs() < half && (p.z[i] - cz).abs() < half { 1 } else { 0 };
+        p.phase[i] = if (p.x[i] - cx).abs() < half && (p.z[i] - cz).abs() < half {
+            1
+        } else {
+            0
+        };
     }
     let s = simulate(&mut case, 1.0, |_, _| {});
     assert_eq!(s.diverged_at, None, "solver diverged");

@@ -263,7 +263,6 @@ struct Work {
     az: Vec<f64>,
     au: Vec<f64>,
     aw: Vec<f64>,
-    ap: Vec<f64>,
     aphase: Vec<u8>,
     links: Vec<GhostLink>,
     grid: CellGrid,
@@ -426,14 +425,6 @@ impl Solver {
             w.au.push(l.vel_sign * (u[s] - bu) + bu);
             w.aw.push(l.vel_sign * (v[s] - bw) + bw);
         }
-    }
-
-    /// Fills ghost pressures: the source's pressure plus the hydrostatic correction
-    /// ρ f·(r_g − r_i) (Eq. 20 and SPEC §4).
-    fn gather_pressure(&mut self) {
-        let p = std::mem::take(&mut self.particles.p);
-        self.w.ap = self.point_pressures(&p, true);
-        self.particles.p = p;
     }
 
     /// Pressures of all points (fluid then ghosts) from the fluid pressures `p`; with
@@ -770,7 +761,6 @@ impl Solver {
             }
             self.particles.p[i] = p;
         }
-        self.gather_pressure();
 
         // ---- stage 3: pressure gradient and correction ----
         // the divergence part of P corrects velocity and position; with the split the
@@ -780,10 +770,8 @@ impl Solver {
             let apd = self.point_pressures(&pdens, false);
             (self.pressure_kick(&ap, dt), self.pressure_kick(&apd, dt))
         } else {
-            let ap = std::mem::take(&mut self.w.ap);
-            let k = self.pressure_kick(&ap, dt);
-            self.w.ap = ap;
-            (k, vec![[0.0; 2]; nf])
+            let ap = self.point_pressures(&self.particles.p, true);
+            (self.pressure_kick(&ap, dt), vec![[0.0; 2]; nf])
         };
         let w = &mut self.w;
         w.pdiv_prev = pdiv;

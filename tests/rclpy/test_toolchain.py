@@ -1,5 +1,8 @@
 """Proves the Python / ROS 2 toolchain that scripts/setup_test_env.sh builds.
 
+Run only through scripts/netns.sh (loopback-only `unshare -n` namespace with
+ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST); conftest.py refuses to run anywhere else.
+
 - rclpy (PyPI wheels) + Fast DDS run, and the locally built slosh_msgs type support works:
   an InterfaceHeights goes out on a reliable publisher and comes back on a subscription of the
   same process, every field intact (NaN included).
