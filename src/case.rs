@@ -37,14 +37,21 @@ pub fn params(cfg: &Config) -> Params {
         collision_distance: s.collision_distance,
         collision_restitution: s.collision_restitution,
         shifting: s.shifting,
+        artificial_viscosity: s.artificial_viscosity,
+        compression_only: s.density_compression_only,
+        projection: if s.projection == "paper" {
+            crate::mps::Projection::Paper
+        } else {
+            crate::mps::Projection::Exact
+        },
         variable_density_ppe: s.variable_density_ppe,
         divergence_speed: 20.0,
         virtual_air: s.virtual_air,
         split_density_correction: s.split_density_correction,
-        gradient: if s.gradient == "pmin" {
-            crate::mps::Gradient::Pmin
-        } else {
-            crate::mps::Gradient::Corrected
+        gradient: match s.gradient.as_str() {
+            "pmin" => crate::mps::Gradient::Pmin,
+            "symmetric" => crate::mps::Gradient::Symmetric,
+            _ => crate::mps::Gradient::Corrected,
         },
     }
 }

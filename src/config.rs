@@ -162,6 +162,17 @@ pub struct SolverConfig {
     /// Stability aid outside the paper (particle shifting): shift = −coef·dx²·∇C per step.
     /// 0 = off. Range [0, 1].
     pub shifting: f64,
+    /// Stability aid outside the paper: artificial kinematic viscosity added to every pair in
+    /// Eq. 8, m²/s. Default 0, range [0, 0.01].
+    pub artificial_viscosity: f64,
+    /// Pressure projection: "exact" (default; the consistent projection, a departure from the
+    /// paper that keeps the step from amplifying odd–even patterns, see README) or "paper"
+    /// (Eq. 17 with the MPS Laplacian). Unitless choice.
+    pub projection: String,
+    /// With projection "exact": the density term of Eq. 17 acts only where n* > n⁰
+    /// (compression). Default true; false = the paper's signed term (measured unstable at a
+    /// free surface, see README).
+    pub density_compression_only: bool,
 }
 impl Default for SolverConfig {
     fn default() -> Self {
@@ -186,6 +197,9 @@ impl Default for SolverConfig {
             collision_distance: 0.5,
             collision_restitution: 0.2,
             shifting: 0.0,
+            artificial_viscosity: 0.0,
+            projection: "exact".into(),
+            density_compression_only: true,
             virtual_air: true,
             split_density_correction: false,
             variable_density_ppe: true,
@@ -478,10 +492,14 @@ impl Config {
             false,
             "",
         )?;
-        if s.gradient != "corrected" && s.gradient != "pmin" {
-            return Err(err("solver.gradient", &s.gradient, "\"corrected\" or \"pmin\""));
+        if s.projection != "exact" && s.projection != "paper" {
+            return Err(err("solver.projection", &s.projection, "\"exact\" or \"paper\""));
+        }
+        if !["corrected", "pmin", "symmetric"].contains(&s.gradient.as_str()) {
+            return Err(err("solver.gradient", &s.gradient, "\"corrected\", \"pmin\" or \"symmetric\""));
         }
         in_range("solver.shifting", s.shifting, 0.0, 1.0, false, "")?;
+        in_range("solver.artificial_viscosity", s.artificial_viscosity, 0.0, 0.01, false, "m^2/s")?;
         in_range("solver.ppe_tol", s.ppe_tol, 1e-14, 0.1, false, "")?;
         if s.ppe_max_iter == 0 || s.ppe_max_iter > 100_000 {
             return Err(err("solver.ppe_max_iter", s.ppe_max_iter, "an integer in [1, 100000]"));

@@ -12,11 +12,12 @@ pub mod kernel;
 pub mod neighbours;
 mod par;
 pub mod ppe;
+pub mod projection;
 pub mod surface;
 pub mod tension;
 pub mod walls;
 
-pub use ppe::{JacobiCg, LinearSolver, SolveStats, SparseSym};
+pub use ppe::{JacobiCg, LinearSolver, Operator, SolveStats, SparseSym};
 pub use surface::{Asymmetry, SurfaceDetector};
 pub use walls::Geometry;
 
@@ -107,6 +108,17 @@ pub struct Params {
     /// by `−shifting · l0² ∇C`, ∇C = (d/n⁰) Σ r_ij/r_ij² W (down the particle-concentration
     /// gradient), without the normal component on free-surface particles. 0 = off.
     pub shifting: f64,
+    /// Stability aid outside the paper: an artificial kinematic viscosity ν_a (m²/s) added
+    /// to every pair's viscosity in Eq. 8 as ρ_i ν_a. It damps the odd–even (column-sliding)
+    /// modes that the 2.1 l0 gradient cannot see; 0 = the paper.
+    pub artificial_viscosity: f64,
+    /// Pressure projection: the paper's (MPS Laplacian, then the gradient) or the consistent
+    /// one of [`projection`] (departure from the paper, see there).
+    pub projection: Projection,
+    /// With the exact projection: Eq. 17's density term acts on compression only
+    /// (n* > n⁰). The deficit at and below a free surface comes from the truncated support,
+    /// not from spreading, and relaxing it drove a growing surface mode (measured).
+    pub compression_only: bool,
 }
 
 impl Default for Params {
@@ -129,6 +141,9 @@ impl Default for Params {
             collision_distance: 0.5,
             collision_restitution: 0.2,
             shifting: 0.0,
+            artificial_viscosity: 0.0,
+            projection: Projection::Exact,
+            compression_only: true,
             variable_density_ppe: true,
             gradient: Gradient::Corrected,
             divergence_speed: 20.0,
@@ -146,6 +161,18 @@ pub enum Gradient {
     /// Eq. 5's consistent difference `(P_j − P_i)` with the first-order correction matrix
     /// `C_i = [Σ r_ij⊗r_ij/r_ij² W]⁻¹` (exact for linear fields on any particle arrangement).
     Corrected,
+    /// `(d/n⁰) Σ (P_j + P_i) r_ij/r_ij² W`: the negative adjoint of the divergence (Eq. 7), so
+    /// the pressure does no net work against it.
+    Symmetric,
+}
+
+/// Which pressure projection the step uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Projection {
+    /// Eq. 17 with the MPS Laplacian (r_e of the Laplacian), then the gradient of [`Gradient`].
+    Paper,
+    /// The consistent projection of [`projection`]: A = Kᵀ diag(ρ) K.
+    Exact,
 }
 
 /// Rigid-body motion of the tank, all in the tank frame, at one instant.
@@ -276,6 +303,7 @@ struct Work {
     surface: Vec<bool>,
     div: Vec<f64>,
     mat: SparseSym,
+    kick: projection::Kick,
     rhs: Vec<f64>,
     /// density-invariance part of the PPE source (Eq. 17's γ term)
     rhs_d: Vec<f64>,
@@ -461,6 +489,7 @@ impl Solver {
         par::fill(&mut out, |i| {
             let g = match prm.gradient {
                 Gradient::Corrected => corrected_gradient(i, ax, az, ap, arho, pair, nl, c.re),
+                Gradient::Symmetric => Some(symmetric_gradient(i, ax, az, ap, arho, pair, nl, c.re, c.n0)),
                 _ => None,
             };
             // with `pair` the 1/ρ is inside the sum, else divide by ρ_i here
@@ -549,6 +578,7 @@ impl Solver {
                 (&w.ax, &w.az, &w.au, &w.aw, &w.aphase, &w.nl, &w.rho, &w.fx, &w.fz);
             let coef = 2.0 * DIM / (c.lambda_lap * c.n0_lap);
             let interfaces = &self.interfaces;
+            let nu_a = prm.artificial_viscosity;
             let tension_on = prm.tension && interfaces.iter().any(|f| f.sigma != 0.0);
             par::fill(&mut w.acc, |i| {
                 let pi = aph[i];
@@ -565,6 +595,7 @@ impl Solver {
                         } else {
                             0.0
                         };
+                        let mij = mij + nu_a * rho[i];
                         vx += mij * (au[j] - au[i]) * wij;
                         vz += mij * (aw[j] - aw[i]) * wij;
                     }
@@ -631,151 +662,157 @@ impl Solver {
             }
         }
         stats.surface_particles = w.surface.iter().filter(|&&s| s).count();
-        // assemble Σ_j W (P_i − P_j) = −(λn⁰/2d)·RHS_i (+ ghost hydrostatic constants)
-        {
-            let scale = c.lambda_lap * c.n0_lap / (2.0 * DIM);
-            let air = prm.virtual_air;
-            let split = prm.split_density_correction;
-            let (ax, az, nl, links, surf, rho, fx, fz, nd, div) = (
-                &w.ax, &w.az, &w.nl, &w.links, &w.surface, &w.rho, &w.fx, &w.fz, &w.nd, &w.div,
-            );
-            let mat = &mut w.mat;
-            mat.diag.clear();
-            mat.start.clear();
-            mat.col.clear();
-            mat.val.clear();
-            mat.start.push(0);
-            w.rhs.clear();
-            w.rhs_d.clear();
-            for i in 0..nf {
-                if surf[i] {
-                    mat.diag.push(1.0);
-                    w.rhs.push(0.0);
-                    w.rhs_d.push(0.0);
-                    mat.start.push(mat.col.len());
-                    continue;
-                }
-                // Eq. 17 divided by ρ_i; with the variable-density form the Laplacian carries
-                // the pair coefficient 2/(ρ_i+ρ_j) (= 1/ρ for one phase, so Eq. 17 exactly)
-                // Eq. 17 divided by ρ_i: divergence part here, density part below
-                let mut b = -scale * (1.0 - prm.gamma) / dt * div[i];
-                let mut d = 0.0;
-                let mut nlap = 0.0;
-                for &j in nl.of(i) {
-                    let j = j as usize;
-                    let r = ((ax[j] - ax[i]).powi(2) + (az[j] - az[i]).powi(2)).sqrt();
-                    let wij = weight(r, c.re_lap);
-                    if wij <= 0.0 {
+        let (kick, shift) = if prm.projection == Projection::Exact {
+            self.exact_projection(&ustar, &wstar, dt, &mut stats)
+        } else {
+            // assemble Σ_j W (P_i − P_j) = −(λn⁰/2d)·RHS_i (+ ghost hydrostatic constants)
+            {
+                let scale = c.lambda_lap * c.n0_lap / (2.0 * DIM);
+                let air = prm.virtual_air;
+                let split = prm.split_density_correction;
+                let (ax, az, nl, links, surf, rho, fx, fz, nd, div) = (
+                    &w.ax, &w.az, &w.nl, &w.links, &w.surface, &w.rho, &w.fx, &w.fz, &w.nd, &w.div,
+                );
+                let mat = &mut w.mat;
+                mat.diag.clear();
+                mat.start.clear();
+                mat.col.clear();
+                mat.val.clear();
+                mat.start.push(0);
+                w.rhs.clear();
+                w.rhs_d.clear();
+                for i in 0..nf {
+                    if surf[i] {
+                        mat.diag.push(1.0);
+                        w.rhs.push(0.0);
+                        w.rhs_d.push(0.0);
+                        mat.start.push(mat.col.len());
                         continue;
                     }
-                    nlap += wij;
-                    let rj = if j < nf {
-                        rho[j]
-                    } else {
-                        rho[links[j - nf].src as usize]
-                    };
-                    let wij = wij
-                        * if prm.variable_density_ppe {
-                            2.0 / (rho[i] + rj)
+                    // Eq. 17 divided by ρ_i; with the variable-density form the Laplacian carries
+                    // the pair coefficient 2/(ρ_i+ρ_j) (= 1/ρ for one phase, so Eq. 17 exactly)
+                    // Eq. 17 divided by ρ_i: divergence part here, density part below
+                    let mut b = -scale * (1.0 - prm.gamma) / dt * div[i];
+                    let mut d = 0.0;
+                    let mut nlap = 0.0;
+                    for &j in nl.of(i) {
+                        let j = j as usize;
+                        let r = ((ax[j] - ax[i]).powi(2) + (az[j] - az[i]).powi(2)).sqrt();
+                        let wij = weight(r, c.re_lap);
+                        if wij <= 0.0 {
+                            continue;
+                        }
+                        nlap += wij;
+                        let rj = if j < nf {
+                            rho[j]
                         } else {
-                            1.0 / rho[i]
+                            rho[links[j - nf].src as usize]
                         };
-                    d += wij;
-                    // A ghost's pressure is its source's plus the hydrostatic offset ρ f·dr
-                    // (the same as in the gradient). The body-force part of u* is not
-                    // mirrored in the ghost velocities (see `gather_velocity`), so the wall
-                    // condition is not counted twice (measured 2.1× hydrostatic when it was).
-                    let (m, cst) = if j < nf {
-                        (j, 0.0)
-                    } else {
-                        let l = &links[j - nf];
-                        let s = l.src as usize;
-                        (s, rho[s] * (fx[s] * l.dr[0] + fz[s] * l.dr[1]))
-                    };
-                    b += wij * cst;
-                    if m == i {
-                        d -= wij; // own ghost: P_i cancels, only the constant remains
-                    } else if !surf[m] {
-                        mat.col.push(m as u32);
-                        mat.val.push(-wij);
+                        let wij = wij
+                            * if prm.variable_density_ppe {
+                                2.0 / (rho[i] + rj)
+                            } else {
+                                1.0 / rho[i]
+                            };
+                        d += wij;
+                        // A ghost's pressure is its source's plus the hydrostatic offset ρ f·dr
+                        // (the same as in the gradient). The body-force part of u* is not
+                        // mirrored in the ghost velocities (see `gather_velocity`), so the wall
+                        // condition is not counted twice (measured 2.1× hydrostatic when it was).
+                        let (m, cst) = if j < nf {
+                            (j, 0.0)
+                        } else {
+                            let l = &links[j - nf];
+                            let s = l.src as usize;
+                            (s, rho[s] * (fx[s] * l.dr[0] + fz[s] * l.dr[1]))
+                        };
+                        b += wij * cst;
+                        if m == i {
+                            d -= wij; // own ghost: P_i cancels, only the constant remains
+                        } else if !surf[m] {
+                            mat.col.push(m as u32);
+                            mat.val.push(-wij);
+                        }
                     }
+                    // density-invariance part of Eq. 17 (number density of r_e)
+                    let bd = scale * prm.gamma / (dt * dt) * (nd[i] - c.n0) / c.n0;
+                    if air {
+                        // neighbours missing from the Laplacian's support (the air above a free
+                        // surface) count as points at P = 0, so the surface condition acts where
+                        // the liquid ends rather than only at the surface particles
+                        d += (c.n0_lap - nlap).max(0.0) / rho[i];
+                    }
+                    if d <= 0.0 {
+                        // no coupling at all: treat as free surface (isolated particle)
+                        mat.diag.push(1.0);
+                        w.rhs.push(0.0);
+                        w.rhs_d.push(0.0);
+                        mat.col.truncate(mat.start[i]);
+                        mat.val.truncate(mat.start[i]);
+                    } else {
+                        mat.diag.push(d);
+                        w.rhs.push(if split { b } else { b + bd });
+                        w.rhs_d.push(bd);
+                    }
+                    mat.start.push(mat.col.len());
                 }
-                // density-invariance part of Eq. 17 (number density of r_e)
-                let bd = scale * prm.gamma / (dt * dt) * (nd[i] - c.n0) / c.n0;
-                if air {
-                    // neighbours missing from the Laplacian's support (the air above a free
-                    // surface) count as points at P = 0, so the surface condition acts where
-                    // the liquid ends rather than only at the surface particles
-                    d += (c.n0_lap - nlap).max(0.0) / rho[i];
-                }
-                if d <= 0.0 {
-                    // no coupling at all: treat as free surface (isolated particle)
-                    mat.diag.push(1.0);
-                    w.rhs.push(0.0);
-                    w.rhs_d.push(0.0);
-                    mat.col.truncate(mat.start[i]);
-                    mat.val.truncate(mat.start[i]);
-                } else {
-                    mat.diag.push(d);
-                    w.rhs.push(if split { b } else { b + bd });
-                    w.rhs_d.push(bd);
-                }
-                mat.start.push(mat.col.len());
             }
-        }
-        let finite = |v: f64| if v.is_finite() { v } else { 0.0 }; // a failed solve must not poison the state
-        w.pnew.clear();
-        w.pnew.extend_from_slice(&w.pdiv_prev);
-        w.pnew.resize(nf, 0.0);
-        for i in 0..nf {
-            if w.surface[i] {
-                w.pnew[i] = 0.0;
-            }
-        }
-        stats.ppe = self
-            .linear
-            .solve(&w.mat, &w.rhs, &mut w.pnew, prm.ppe_tol, prm.ppe_max_iter);
-        let pdiv: Vec<f64> = w.pnew.iter().map(|&v| finite(v)).collect();
-        let pdens: Vec<f64> = if prm.split_density_correction {
-            let mut pd = w.pdens_prev.clone();
-            pd.resize(nf, 0.0);
+            let finite = |v: f64| if v.is_finite() { v } else { 0.0 }; // a failed solve must not poison the state
+            w.pnew.clear();
+            w.pnew.extend_from_slice(&w.pdiv_prev);
+            w.pnew.resize(nf, 0.0);
             for i in 0..nf {
                 if w.surface[i] {
-                    pd[i] = 0.0;
+                    w.pnew[i] = 0.0;
                 }
             }
-            let st = self
+            stats.ppe = self
                 .linear
-                .solve(&w.mat, &w.rhs_d, &mut pd, prm.ppe_tol, prm.ppe_max_iter);
-            stats.ppe.iterations += st.iterations;
-            stats.ppe.residual = stats.ppe.residual.max(st.residual);
-            stats.ppe.converged &= st.converged;
-            pd.iter().map(|&v| finite(v)).collect()
-        } else {
-            vec![0.0; nf]
-        };
-        for i in 0..nf {
-            let mut p = pdiv[i] + pdens[i];
-            if prm.clamp_negative_pressure && p < 0.0 {
-                p = 0.0;
+                .solve(&w.mat, &w.rhs, &mut w.pnew, prm.ppe_tol, prm.ppe_max_iter);
+            let pdiv: Vec<f64> = w.pnew.iter().map(|&v| finite(v)).collect();
+            let pdens: Vec<f64> = if prm.split_density_correction {
+                let mut pd = w.pdens_prev.clone();
+                pd.resize(nf, 0.0);
+                for i in 0..nf {
+                    if w.surface[i] {
+                        pd[i] = 0.0;
+                    }
+                }
+                let st = self
+                    .linear
+                    .solve(&w.mat, &w.rhs_d, &mut pd, prm.ppe_tol, prm.ppe_max_iter);
+                stats.ppe.iterations += st.iterations;
+                stats.ppe.residual = stats.ppe.residual.max(st.residual);
+                stats.ppe.converged &= st.converged;
+                pd.iter().map(|&v| finite(v)).collect()
+            } else {
+                vec![0.0; nf]
+            };
+            for i in 0..nf {
+                let mut p = pdiv[i] + pdens[i];
+                if prm.clamp_negative_pressure && p < 0.0 {
+                    p = 0.0;
+                }
+                self.particles.p[i] = p;
             }
-            self.particles.p[i] = p;
-        }
 
-        // ---- stage 3: pressure gradient and correction ----
-        // the divergence part of P corrects velocity and position; with the split the
-        // density part only shifts positions (no kinetic energy from density relaxation)
-        let (kick, shift) = if prm.split_density_correction {
-            let ap = self.point_pressures(&pdiv, true);
-            let apd = self.point_pressures(&pdens, false);
-            (self.pressure_kick(&ap, dt), self.pressure_kick(&apd, dt))
-        } else {
-            let ap = self.point_pressures(&self.particles.p, true);
-            (self.pressure_kick(&ap, dt), vec![[0.0; 2]; nf])
+            // ---- stage 3: pressure gradient and correction ----
+            // the divergence part of P corrects velocity and position; with the split the
+            // density part only shifts positions (no kinetic energy from density relaxation)
+            let (kick, shift) = if prm.split_density_correction {
+                let ap = self.point_pressures(&pdiv, true);
+                let apd = self.point_pressures(&pdens, false);
+                (self.pressure_kick(&ap, dt), self.pressure_kick(&apd, dt))
+            } else {
+                let ap = self.point_pressures(&self.particles.p, true);
+                (self.pressure_kick(&ap, dt), vec![[0.0; 2]; nf])
+            };
+            let w = &mut self.w;
+            w.pdiv_prev = pdiv;
+            w.pdens_prev = pdens;
+            (kick, shift)
         };
         let w = &mut self.w;
-        w.pdiv_prev = pdiv;
-        w.pdens_prev = pdens;
         let p = &mut self.particles;
         for i in 0..nf {
             let (du, dw) = (kick[i][0], kick[i][1]);
@@ -811,6 +848,134 @@ impl Solver {
 }
 
 impl Solver {
+    /// Stage 2–3 with the consistent projection (see [`projection`]): builds K at r*, solves
+    /// `A P = [(1−γ) B u* + γ (n* − n⁰)/(n⁰ Δt)]/Δt − B k₀` (B u ≈ −∇·u) and returns the velocity kicks
+    /// `−Δt (K P + k₀)`. Stores P in the particles and the warm start.
+    fn exact_projection(
+        &mut self,
+        ustar: &[f64],
+        wstar: &[f64],
+        dt: f64,
+        stats: &mut StepStats,
+    ) -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
+        let nf = self.particles.len();
+        let c = self.consts;
+        let prm = &self.params;
+        let w = &mut self.w;
+        let offset: Vec<f64> = w
+            .links
+            .iter()
+            .map(|l| {
+                let s = l.src as usize;
+                w.rho[s] * (w.fx[s] * l.dr[0] + w.fz[s] * l.dr[1])
+            })
+            .collect();
+        let inputs = projection::KickInputs {
+            nf,
+            ax: &w.ax,
+            az: &w.az,
+            nl: &w.nl,
+            links: &w.links,
+            rho: &w.rho,
+            offset: &offset,
+            pair: prm.variable_density_ppe,
+            re: c.re,
+            n0: c.n0,
+        };
+        w.kick.build(&inputs);
+        let k = &w.kick;
+        // kinetic-energy weights: the particles' masses per volume (phase densities), so the
+        // projection is orthogonal in the true kinetic energy (smoothed ρ only shapes K)
+        let mass_rho: Vec<f64> = self
+            .particles
+            .phase
+            .iter()
+            .map(|&ph| self.phases[ph as usize].density)
+            .collect();
+        let rho = &mass_rho;
+        let mut fixed = w.surface.clone();
+        let vstar: Vec<[f64; 2]> = (0..nf).map(|i| [ustar[i], wstar[i]]).collect();
+        let mut bu = vec![0.0; nf];
+        k.apply_t(rho, &vstar, &mut bu);
+        let mut bk0 = vec![0.0; nf];
+        k.apply_t(rho, &k.k0, &mut bk0);
+        {
+            let op = projection::ProjectionOp { k, rho, fixed: &fixed };
+            let d = op.diagonal();
+            for i in 0..nf {
+                fixed[i] |= d[i] <= 0.0; // no coupling at all: an isolated particle
+            }
+        }
+        let g = prm.gamma;
+        let split = prm.split_density_correction;
+        let only_pos = prm.compression_only;
+        let dens = |i: usize| {
+            let e = (w.nd[i] - c.n0) / c.n0;
+            g * (if only_pos { e.max(0.0) } else { e }) / dt
+        };
+        let rhs: Vec<f64> = (0..nf)
+            .map(|i| {
+                if fixed[i] {
+                    0.0
+                } else {
+                    let d = if split { 0.0 } else { dens(i) };
+                    ((1.0 - g) * bu[i] + d) / dt - bk0[i]
+                }
+            })
+            .collect();
+        let mut pnew = w.pdiv_prev.clone();
+        pnew.resize(nf, 0.0);
+        for i in 0..nf {
+            if fixed[i] {
+                pnew[i] = 0.0;
+            }
+        }
+        let op = projection::ProjectionOp { k, rho, fixed: &fixed };
+        stats.ppe = self.linear.solve(&op, &rhs, &mut pnew, prm.ppe_tol, prm.ppe_max_iter);
+        for v in pnew.iter_mut() {
+            if !v.is_finite() {
+                *v = 0.0; // a failed solve must not poison the state
+            }
+        }
+        let mut gp = vec![[0.0; 2]; nf];
+        k.apply(&pnew, &mut gp);
+        let kick: Vec<[f64; 2]> = (0..nf)
+            .map(|j| [-dt * (gp[j][0] + k.k0[j][0]), -dt * (gp[j][1] + k.k0[j][1])])
+            .collect();
+        // split: the density term moves positions only, r += −Δt² K P_d with A P_d = γ e/Δt²
+        // (the same change of the particle spacing, without kinetic energy)
+        let mut shift = vec![[0.0; 2]; nf];
+        if split && g > 0.0 {
+            let rhs_d: Vec<f64> = (0..nf).map(|i| if fixed[i] { 0.0 } else { dens(i) / dt }).collect();
+            let mut pd = w.pdens_prev.clone();
+            pd.resize(nf, 0.0);
+            for i in 0..nf {
+                if fixed[i] {
+                    pd[i] = 0.0;
+                }
+            }
+            let st = self.linear.solve(&op, &rhs_d, &mut pd, prm.ppe_tol, prm.ppe_max_iter);
+            stats.ppe.iterations += st.iterations;
+            stats.ppe.residual = stats.ppe.residual.max(st.residual);
+            stats.ppe.converged &= st.converged;
+            for v in pd.iter_mut() {
+                if !v.is_finite() {
+                    *v = 0.0;
+                }
+            }
+            k.apply(&pd, &mut gp);
+            for j in 0..nf {
+                shift[j] = [-dt * gp[j][0], -dt * gp[j][1]];
+            }
+            w.pdens_prev = pd;
+        }
+        for i in 0..nf {
+            self.particles.p[i] = if prm.clamp_negative_pressure { pnew[i].max(0.0) } else { pnew[i] };
+        }
+        w.pdiv_prev = pnew;
+        (kick, shift)
+    }
+
     /// Particle shifting (see [`Params::shifting`]), from the r* neighbour list with the
     /// final positions; surface particles keep their normal position.
     fn shift(&mut self) {
@@ -953,6 +1118,34 @@ fn pmin_gradient(
         let wij = weight(r2.sqrt(), re);
         if wij > 0.0 && r2 > 1e-24 {
             let f = (ap[j] - pmin) / r2 * wij * inv_rho(arho, i, j, pair);
+            gx += f * dx;
+            gz += f * dz;
+        }
+    }
+    [DIM / n0 * gx, DIM / n0 * gz]
+}
+
+/// `(d/n⁰) Σ (P_j + P_i) r_ij/r_ij² W` (see [`Gradient::Symmetric`]).
+#[allow(clippy::too_many_arguments)]
+fn symmetric_gradient(
+    i: usize,
+    ax: &[f64],
+    az: &[f64],
+    ap: &[f64],
+    arho: &[f64],
+    pair: bool,
+    nl: &NeighbourList,
+    re: f64,
+    n0: f64,
+) -> [f64; 2] {
+    let (mut gx, mut gz) = (0.0, 0.0);
+    for &j in nl.of(i) {
+        let j = j as usize;
+        let (dx, dz) = (ax[j] - ax[i], az[j] - az[i]);
+        let r2 = dx * dx + dz * dz;
+        let wij = weight(r2.sqrt(), re);
+        if wij > 0.0 && r2 > 1e-24 {
+            let f = (ap[j] + ap[i]) / r2 * wij * inv_rho(arho, i, j, pair);
             gx += f * dx;
             gz += f * dz;
         }

@@ -15,6 +15,28 @@ pub struct SparseSym {
     pub val: Vec<f64>,
 }
 
+/// A symmetric positive definite linear operator: what a [`LinearSolver`] needs to know of
+/// its matrix (so the matrix may be assembled, as [`SparseSym`], or applied matrix-free).
+pub trait Operator: Sync {
+    fn n(&self) -> usize;
+    /// y = A x
+    fn matvec(&self, x: &[f64], y: &mut [f64]);
+    /// The diagonal of A (for the Jacobi preconditioner).
+    fn diagonal(&self) -> Vec<f64>;
+}
+
+impl Operator for SparseSym {
+    fn n(&self) -> usize {
+        self.diag.len()
+    }
+    fn matvec(&self, x: &[f64], y: &mut [f64]) {
+        SparseSym::matvec(self, x, y)
+    }
+    fn diagonal(&self) -> Vec<f64> {
+        self.diag.clone()
+    }
+}
+
 impl SparseSym {
     pub fn n(&self) -> usize {
         self.diag.len()
@@ -43,7 +65,7 @@ pub struct SolveStats {
 
 /// A solver for `A x = b` with `x` holding the initial guess on entry (warm start).
 pub trait LinearSolver: Send + Sync {
-    fn solve(&mut self, a: &SparseSym, b: &[f64], x: &mut [f64], rel_tol: f64, max_iter: usize) -> SolveStats;
+    fn solve(&mut self, a: &dyn Operator, b: &[f64], x: &mut [f64], rel_tol: f64, max_iter: usize) -> SolveStats;
 }
 
 /// Conjugate gradients with the Jacobi (diagonal) preconditioner. Work vectors are kept
@@ -58,14 +80,15 @@ pub struct JacobiCg {
 }
 
 impl LinearSolver for JacobiCg {
-    fn solve(&mut self, a: &SparseSym, b: &[f64], x: &mut [f64], rel_tol: f64, max_iter: usize) -> SolveStats {
+    fn solve(&mut self, a: &dyn Operator, b: &[f64], x: &mut [f64], rel_tol: f64, max_iter: usize) -> SolveStats {
         let n = a.n();
+        let diag = a.diagonal();
         for v in [&mut self.r, &mut self.z, &mut self.p, &mut self.q, &mut self.inv_d] {
             v.resize(n, 0.0);
         }
         par::fill(
             &mut self.inv_d,
-            |i| if a.diag[i] != 0.0 { 1.0 / a.diag[i] } else { 1.0 },
+            |i| if diag[i] != 0.0 { 1.0 / diag[i] } else { 1.0 },
         );
         let bnorm = par::sum(n, |i| b[i] * b[i]).sqrt();
         if bnorm == 0.0 {

@@ -1,0 +1,238 @@
+//! The consistent ("exact") pressure projection, an option that departs from the paper's
+//! approximate projection.
+//!
+//! The paper solves ⟨∇²P⟩ = RHS with the MPS Laplacian (r_e = 4 l0) and then kicks the
+//! particles with a gradient at r_e = 2.1 l0. The two operators do not match: near the free
+//! surface and the walls, where the supports are truncated, the divergence left after the kick
+//! can exceed the one before for some particle patterns, so the step amplifies them. At
+//! dx = 0.02 m a water column at rest grew an odd–even (checkerboard) pattern below the
+//! surface at the wall corners by about 0.5 % per step and diverged after ~4.5 s; halving Δt
+//! halved the time to divergence (a per-step amplification).
+//!
+//! Here the kick operator K (the first-order corrected gradient of Eq. 5's pair difference,
+//! with the pair coefficient 2/(ρ_i+ρ_j)) is primary, and the constraint operator is its
+//! mass-weighted adjoint B = Kᵀ diag(ρ). The PPE matrix is A = B K = Kᵀ diag(ρ) K: symmetric
+//! positive definite (with P = 0 on the free surface), solved matrix-free by the same PCG.
+//! After the kick B u = b holds to the solver tolerance, and the kick is the orthogonal
+//! projection in the kinetic-energy norm: it can remove kinetic energy, never add it.
+//!
+//! B u approximates −∇·u. The source keeps Eq. 17's mix: after the kick ∇·u = γ (∇·u* +
+//! (n* − n⁰)/(n⁰ Δt)), i.e. `Δt A P = (1 − γ) B u* + γ (n* − n⁰)/(n⁰ Δt) − Δt B k₀` (the
+//! divergence part, and the number-density relaxation that keeps the particle spacing).
+//!
+//! Walls: a ghost's pressure is its source's plus the hydrostatic offset ρ f·(r_g − r_i), so
+//! its terms in K fold onto the source's column plus a constant. The adjoint of that even
+//! reflection of P is the odd reflection of the normal velocity, so B includes no-penetration.
+
+use super::kernel::weight;
+use super::neighbours::NeighbourList;
+use super::par;
+use super::ppe::Operator;
+use super::walls::GhostLink;
+
+/// K in compressed rows: particle j's kick is `−Δt (Σ_m val·P_m + k0_j)`.
+#[derive(Clone, Debug, Default)]
+pub struct Kick {
+    pub start: Vec<usize>,
+    pub col: Vec<u32>,
+    pub val: Vec<[f64; 2]>,
+    /// Constant part from the ghosts' hydrostatic offsets, Pa/m per (kg/m³) (i.e. m/s² · …).
+    pub k0: Vec<[f64; 2]>,
+    /// Transpose: for column m the rows j and values, `t_start` indexed by m.
+    t_start: Vec<usize>,
+    t_row: Vec<u32>,
+    t_val: Vec<[f64; 2]>,
+}
+
+/// Inputs of [`Kick::build`].
+pub struct KickInputs<'a> {
+    pub nf: usize,
+    pub ax: &'a [f64],
+    pub az: &'a [f64],
+    pub nl: &'a NeighbourList,
+    pub links: &'a [GhostLink],
+    /// Smoothed density of the fluid particles.
+    pub rho: &'a [f64],
+    /// Hydrostatic pressure offset of every ghost (Pa), indexed like `links`.
+    pub offset: &'a [f64],
+    /// Use 2/(ρ_i+ρ_j) (else 1/ρ_i).
+    pub pair: bool,
+    pub re: f64,
+    pub n0: f64,
+}
+
+impl Kick {
+    /// Builds K at the current positions (corrected gradient; the plain MPS gradient where
+    /// the correction matrix is near singular).
+    pub fn build(&mut self, a: &KickInputs) -> &Self {
+        let nf = a.nf;
+        let rows: Vec<(Vec<(u32, [f64; 2])>, [f64; 2])> = {
+            let mut v = vec![(Vec::new(), [0.0; 2]); nf];
+            par::fill(&mut v, |j| row(a, j));
+            v
+        };
+        self.start.clear();
+        self.col.clear();
+        self.val.clear();
+        self.k0.clear();
+        self.start.push(0);
+        for (entries, k0) in rows {
+            for (m, c) in entries {
+                self.col.push(m);
+                self.val.push(c);
+            }
+            self.k0.push(k0);
+            self.start.push(self.col.len());
+        }
+        // transpose by counting sort (deterministic order: rows ascending)
+        self.t_start.clear();
+        self.t_start.resize(nf + 1, 0);
+        for &m in &self.col {
+            self.t_start[m as usize + 1] += 1;
+        }
+        for m in 0..nf {
+            self.t_start[m + 1] += self.t_start[m];
+        }
+        let mut fillp = self.t_start.clone();
+        self.t_row.clear();
+        self.t_row.resize(self.col.len(), 0);
+        self.t_val.clear();
+        self.t_val.resize(self.col.len(), [0.0; 2]);
+        for j in 0..nf {
+            for e in self.start[j]..self.start[j + 1] {
+                let m = self.col[e] as usize;
+                let q = fillp[m];
+                self.t_row[q] = j as u32;
+                self.t_val[q] = self.val[e];
+                fillp[m] += 1;
+            }
+        }
+        self
+    }
+
+    /// out_j = Σ_m K_jm x_m (without the constant part).
+    pub fn apply(&self, x: &[f64], out: &mut [[f64; 2]]) {
+        par::fill(out, |j| {
+            let (mut gx, mut gz) = (0.0, 0.0);
+            for e in self.start[j]..self.start[j + 1] {
+                let v = x[self.col[e] as usize];
+                gx += self.val[e][0] * v;
+                gz += self.val[e][1] * v;
+            }
+            [gx, gz]
+        });
+    }
+
+    /// out_m = Σ_j w_j K_jm · v_j (the weighted adjoint).
+    pub fn apply_t(&self, w: &[f64], v: &[[f64; 2]], out: &mut [f64]) {
+        par::fill(out, |m| {
+            let mut s = 0.0;
+            for q in self.t_start[m]..self.t_start[m + 1] {
+                let j = self.t_row[q] as usize;
+                s += w[j] * (self.t_val[q][0] * v[j][0] + self.t_val[q][1] * v[j][1]);
+            }
+            s
+        });
+    }
+}
+
+/// Row j of K, duplicates merged (a neighbour and its ghosts share a column).
+fn row(a: &KickInputs, j: usize) -> (Vec<(u32, [f64; 2])>, [f64; 2]) {
+    let (ax, az) = (a.ax, a.az);
+    let nf = a.nf;
+    let rho_of = |k: usize| if k < nf { a.rho[k] } else { a.rho[a.links[k - nf].src as usize] };
+    let (mut cxx, mut cxz, mut czz) = (0.0, 0.0, 0.0);
+    let mut terms: Vec<(usize, f64, f64)> = Vec::with_capacity(24);
+    for &k in a.nl.of(j) {
+        let k = k as usize;
+        let (dx, dz) = (ax[k] - ax[j], az[k] - az[j]);
+        let r2 = dx * dx + dz * dz;
+        let w = weight(r2.sqrt(), a.re);
+        if w > 0.0 && r2 > 1e-24 {
+            let q = w / r2;
+            cxx += dx * dx * q;
+            cxz += dx * dz * q;
+            czz += dz * dz * q;
+            let beta = if a.pair { 2.0 / (a.rho[j] + rho_of(k)) } else { 1.0 / a.rho[j] };
+            terms.push((k, dx * q * beta, dz * q * beta));
+        }
+    }
+    let det = cxx * czz - cxz * cxz;
+    // C⁻¹ (or the plain MPS factor d/n⁰ for a degenerate neighbourhood)
+    let inv = if det > 1e-6 * (cxx + czz).powi(2) {
+        [czz / det, -cxz / det, cxx / det]
+    } else {
+        let f = 2.0 / a.n0;
+        [f, 0.0, f]
+    };
+    let mut out: Vec<(u32, [f64; 2])> = Vec::with_capacity(terms.len() + 1);
+    let mut k0 = [0.0; 2];
+    let mut own = [0.0; 2];
+    let add = |out: &mut Vec<(u32, [f64; 2])>, m: usize, c: [f64; 2]| {
+        if let Some(e) = out.iter_mut().find(|e| e.0 as usize == m) {
+            e.1[0] += c[0];
+            e.1[1] += c[1];
+        } else {
+            out.push((m as u32, c));
+        }
+    };
+    for (k, ex, ez) in terms {
+        let c = [inv[0] * ex + inv[1] * ez, inv[1] * ex + inv[2] * ez];
+        own[0] -= c[0];
+        own[1] -= c[1];
+        let m = if k < nf {
+            k
+        } else {
+            let g = k - nf;
+            k0[0] += c[0] * a.offset[g];
+            k0[1] += c[1] * a.offset[g];
+            a.links[g].src as usize
+        };
+        add(&mut out, m, c);
+    }
+    add(&mut out, j, own);
+    (out, k0)
+}
+
+/// A = Kᵀ diag(ρ) K on the unknown pressures; rows of fixed particles (P = 0: the free
+/// surface) are the identity.
+pub struct ProjectionOp<'a> {
+    pub k: &'a Kick,
+    pub rho: &'a [f64],
+    pub fixed: &'a [bool],
+}
+
+impl Operator for ProjectionOp<'_> {
+    fn n(&self) -> usize {
+        self.rho.len()
+    }
+    fn matvec(&self, x: &[f64], y: &mut [f64]) {
+        let n = self.n();
+        let xm: Vec<f64> = (0..n).map(|i| if self.fixed[i] { 0.0 } else { x[i] }).collect();
+        let mut g = vec![[0.0; 2]; n];
+        self.k.apply(&xm, &mut g);
+        self.k.apply_t(self.rho, &g, y);
+        for i in 0..n {
+            if self.fixed[i] {
+                y[i] = x[i];
+            }
+        }
+    }
+    fn diagonal(&self) -> Vec<f64> {
+        let n = self.n();
+        let mut d = vec![0.0; n];
+        let k = self.k;
+        par::fill(&mut d, |m| {
+            if self.fixed[m] {
+                return 1.0;
+            }
+            let mut s = 0.0;
+            for q in k.t_start[m]..k.t_start[m + 1] {
+                let j = k.t_row[q] as usize;
+                s += self.rho[j] * (k.t_val[q][0].powi(2) + k.t_val[q][1].powi(2));
+            }
+            s
+        });
+        d
+    }
+}
