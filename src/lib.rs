@@ -10,4 +10,5 @@ pub mod modes;
 pub mod motion;
 pub mod mps;
 pub mod probe;
+pub mod record;
 pub mod run;
