@@ -3,6 +3,7 @@
 use clap::{Parser, Subcommand};
 use slosh::case::{layer_specs, Case};
 use slosh::config::Config;
+use slosh::record::offline::OfflineRecorder;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -32,6 +33,10 @@ enum Cmd {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Also record the interface heights and loads to a rosbag2 MCAP bag directory DIR
+        /// (must not exist or be empty), stamped with simulation time.
+        #[arg(long, value_name = "DIR")]
+        record: Option<PathBuf>,
     },
     /// Real-time factors of the Molin roll case (dx 0.02, 0.01, 0.005 m) and peer_sway (0.02, 0.01 m),
     /// with the configured dt scaled in proportion to dx.
@@ -102,6 +107,7 @@ fn main() -> ExitCode {
             dx,
             out,
             quiet,
+            record,
         } => {
             let cfg = match load(&config, dx) {
                 Ok(c) => c,
@@ -130,13 +136,42 @@ fn main() -> ExitCode {
                 indicatif::ProgressStyle::with_template("{bar:40} {msg} ETA {eta}")
                     .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
             );
+            let mut recorder = match record.as_deref().map(|d| OfflineRecorder::open(d, &case)).transpose() {
+                Ok(r) => r,
+                Err(e) => {
+                    eprintln!("error: --record: {e}");
+                    return ExitCode::from(2);
+                }
+            };
             let start = std::time::Instant::now();
-            let series = slosh::run::simulate(&mut case, dur, |t, _| {
+            let series = slosh::run::simulate(&mut case, dur, |t, s| {
+                if let Some(r) = recorder.as_mut() {
+                    r.update(s);
+                }
                 bar.set_position((t * 1000.0) as u64);
                 let rtf = t / start.elapsed().as_secs_f64().max(1e-9);
                 bar.set_message(format!("t = {t:.2} s  RTF {rtf:.2}"));
             });
             bar.finish_and_clear();
+            if let Some(mut r) = recorder.take() {
+                r.update(&series);
+                match r.finish() {
+                    Ok(sum) => {
+                        if sum.dropped > 0 || sum.error.is_some() {
+                            eprintln!(
+                                "warning: recording {}: {} messages dropped, {} lost to write errors{}",
+                                sum.dir.display(),
+                                sum.dropped,
+                                sum.lost_to_errors,
+                                sum.error.map(|e| format!(" ({e})")).unwrap_or_default()
+                            );
+                        } else {
+                            println!("recorded {} messages to {}", sum.messages, sum.dir.display());
+                        }
+                    }
+                    Err(e) => eprintln!("warning: closing the recording: {e}"),
+                }
+            }
             if let Err(e) = slosh::run::write_outputs(&out, &series, &case) {
                 eprintln!("error: writing {}: {e}", out.display());
                 return ExitCode::from(1);
