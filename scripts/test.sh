@@ -6,5 +6,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo test --release
+# the rclpy tests run the offline binary (slosh run --record)
+cargo build --release --bin slosh
 bash scripts/setup_test_env.sh
 scripts/netns.sh .venv/bin/python -m pytest -q tests/rclpy
