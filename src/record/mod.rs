@@ -261,6 +261,10 @@ impl RecordHandle {
             Err(TrySendError::Disconnected(_)) => false,
         }
     }
+    /// [`Self::write`] of a serde message struct, serialised here with [`cdr`].
+    pub fn write_msg<T: Serialize>(&self, ch: ChannelHandle, log_time_ns: u64, publish_time_ns: u64, msg: &T) -> bool {
+        self.write(ch, log_time_ns, publish_time_ns, cdr(msg))
+    }
     /// Messages dropped so far because the queue was full (the node WARNs when it grows).
     pub fn dropped(&self) -> u64 {
         self.shared.dropped.load(Ordering::Relaxed)
@@ -343,7 +347,8 @@ impl Recorder {
     /// `<dir name>_0.mcap` with profile "ros2" and a metadata record "slosh_config" holding
     /// `resolved_config_yaml`, and a provisional metadata.yaml; starts the writer thread. The
     /// header and the metadata record are flushed to disk here, so an unwritable or full
-    /// location fails now, with the path in the error.
+    /// location fails now, with the path in the error. `cfg.enabled` is the caller's to check:
+    /// `open` always records.
     pub fn open(cfg: &RecordConfig, resolved_config_yaml: &str) -> Result<Recorder, RecordError> {
         cfg.validate()?;
         let dir = cfg.bag_dir(std::time::SystemTime::now());

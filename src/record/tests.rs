@@ -105,7 +105,12 @@ fn round_trip_with_the_mcap_reader() {
         }
     });
     for k in 0..500u32 {
-        assert!(h.write(pose_ch, 10_000 + k as u64, 20_000 + k as u64, cdr(&pose(k))));
+        let (log, publish) = (10_000 + k as u64, 20_000 + k as u64);
+        assert!(if k % 2 == 0 {
+            h.write(pose_ch, log, publish, cdr(&pose(k)))
+        } else {
+            h.write_msg(pose_ch, log, publish, &pose(k))
+        });
     }
     t.join().unwrap();
     let s = rec.finish().unwrap();
@@ -288,6 +293,11 @@ fn a_kill_loses_at_most_one_chunk_interval() {
     let lost = sent as usize - got.len();
     // seconds of data lost = lost messages × the mean spacing of this run
     let spacing = wall / 150.0;
+    eprintln!(
+        "kill snapshot: {sent} sent, {} readable: lost {lost} = {:.3} s (chunk interval {interval} s)",
+        got.len(),
+        lost as f64 * spacing
+    );
     assert!(
         lost as f64 * spacing <= interval + 0.05,
         "lost {lost} messages = {:.3} s (interval {interval} s)",

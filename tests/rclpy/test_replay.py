@@ -11,6 +11,7 @@ of one test never meet another's.
   case is checked only grossly (< 150 ms: 2 shared cores, Python on both ends). /clock runs
   monotonic at 100 Hz through the played bag time window.
 - Rate factor 2: the same window takes half the wall time (within 5 %).
+- loop=2 with a start offset replays the same window twice from the offset.
 - The CLI (a separate process in the same namespace) replays bag (c) with --clock and
   --wait-subscribers and every message arrives.
 """
@@ -222,4 +223,24 @@ def test_cli_replays_the_bad_samples_bag(context, domain):
     finally:
         if proc.poll() is None:
             proc.kill()
+        sink.close()
+
+
+def test_loop_and_start_offset(context):
+    sink = Sink(context, ["/platform/pose", "/platform/twist"])
+    player = replay.BagPlayer(DATA / "harmonic_roll", rate=4.0, loop=2, start_offset=30.0, duration=1.0,
+                              wait_subscribers=1, context=context)
+    try:
+        assert len(player.messages) == 100  # 1 s of bag time, 2 topics at 50 Hz
+        player.start()
+        ok = sink.spin_until(lambda: len(sink.got["/platform/pose"]) >= 100, 30)
+        assert player.join(10) and ok, len(sink.got["/platform/pose"])
+        sink.spin_until(lambda: False, 0.2)
+        stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for _, m in sink.got["/platform/pose"]]
+        assert len(stamps) == 100  # the window twice
+        t0 = replay.read_bag(DATA / "harmonic_roll")[1][0].log_time * 1e-9
+        assert abs(stamps[0] - (t0 + 30.0)) < 1e-6 and stamps[50] == stamps[0]
+        assert player.published == {"/platform/pose": 100, "/platform/twist": 100}
+    finally:
+        player.close()
         sink.close()
