@@ -1,6 +1,6 @@
 """Recordings of `slosh run --record` read back with two independent rosbag2 readers.
 
-- Python `mcap` + `mcap-ros2-support` decode every message with the schemas embedded in the file,
+- Python `mcap` (chunk CRCs validated) + `mcap-ros2-support` decode every message with the schemas embedded in the file,
   and the values equal the run's own probes.csv / loads.csv (printed with 6 decimals: tolerance
   1e-6 absolute).
 - `rosbags` opens the bag directory through metadata.yaml: its counts equal the file's, a typestore
@@ -67,7 +67,7 @@ def test_mcap_ros2_decodes_everything_and_matches_the_csv(recorded):
     _, loads = read_csv(recorded / "out" / "loads.csv")
     heights, wrenches = [], []
     with open(recorded / "bag" / "bag_0.mcap", "rb") as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        reader = make_reader(f, decoder_factories=[DecoderFactory()], validate_crcs=True)
         header = reader.get_header()
         summary = reader.get_summary()
         assert header.profile == "ros2"
