@@ -27,7 +27,7 @@ fn main() {
             println!("t {:6.2} ke/N {:9.3e} vmax {:7.4} at ({:.3},{:.3}) ph {} surf {} nsurf {} it {:.1} coll {}",
                 case.solver.t, ke / p.len() as f64, vmax.sqrt(), p.x[imax], p.z[imax], p.phase[imax], s[imax], st.surface_particles, its as f64/steps as f64, st.collisions);
             its = 0; steps = 0;
-            next += 0.25;
+            next += std::env::var("EVERY").ok().and_then(|s| s.parse().ok()).unwrap_or(0.25);
             if st.diverged { break; }
         }
     }

@@ -132,21 +132,22 @@ impl Case {
         let mut p = Particles::default();
         let nx = (len / dx).round() as usize;
         let nz = (cfg.tank.height / dx).round() as usize;
+        // The rest lattice is cut at the rest levels; a displaced or tilted state stretches
+        // each column layer by layer (piecewise linearly between the levels) instead of
+        // cutting the lattice at the displaced levels. A cut leaves steps of one dx, which
+        // relax at ~√(g dx) (0.3 m/s at dx = 0.01 m) and drown a 1 cm standing wave in noise.
         for jz in 0..nz {
             let z = (jz as f64 + 0.5) * dx;
             for ix in 0..nx {
                 let x = (ix as f64 + 0.5) * dx;
-                // the layer whose upper interface is the lowest one above z
-                let mut phase = None;
-                for i in (0..n).rev() {
-                    if z < level_at(i, x) {
-                        phase = Some(i as u8);
-                        break;
-                    }
-                }
-                if let Some(ph) = phase {
-                    p.push(x, z, ph);
-                }
+                // the layer whose upper rest level is the lowest one above z
+                let Some(i) = (0..n).rev().find(|&i| z < rest_levels[i]) else {
+                    continue;
+                };
+                let (r_top, r_bot) = (rest_levels[i], if i + 1 < n { rest_levels[i + 1] } else { 0.0 });
+                let (t, b) = (level_at(i, x), if i + 1 < n { level_at(i + 1, x) } else { 0.0 });
+                let zm = b + (z - r_bot) * (t - b) / (r_top - r_bot);
+                p.push(x, zm, i as u8);
             }
         }
         let geom = Geometry {

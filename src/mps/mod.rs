@@ -908,10 +908,26 @@ impl Solver {
         }
         let g = prm.gamma;
         let split = prm.split_density_correction;
-        let only_pos = prm.compression_only;
+        // near the free surface (a surface particle within r_e) the number-density deficit
+        // is the truncated support, not spreading: there only compression is relaxed
+        let near_surface: Vec<bool> = if prm.compression_only {
+            let (ax, az, nl, surf) = (&w.ax, &w.az, &w.nl, &w.surface);
+            let mut v = vec![false; nf];
+            par::fill(&mut v, |i| {
+                surf[i]
+                    || nl.of(i).iter().any(|&j| {
+                        let j = j as usize;
+                        let s = if j < nf { surf[j] } else { surf[w.links[j - nf].src as usize] };
+                        s && (ax[j] - ax[i]).powi(2) + (az[j] - az[i]).powi(2) < c.re * c.re
+                    })
+            });
+            v
+        } else {
+            vec![false; nf]
+        };
         let dens = |i: usize| {
             let e = (w.nd[i] - c.n0) / c.n0;
-            g * (if only_pos { e.max(0.0) } else { e }) / dt
+            g * (if near_surface[i] { e.max(0.0) } else { e }) / dt
         };
         let rhs: Vec<f64> = (0..nf)
             .map(|i| {
