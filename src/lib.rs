@@ -9,5 +9,8 @@ pub mod config;
 pub mod modes;
 pub mod motion;
 pub mod mps;
+pub mod msgs;
 pub mod probe;
+#[cfg(feature = "ros")]
+pub mod ros;
 pub mod run;

@@ -7,6 +7,8 @@
 //! α = Θ̈ ([`Kinematics`]); the five terms of `f` are assembled by
 //! [`Kinematics::force`].
 
+pub mod platform;
+
 use crate::config::{HarmonicConfig, MotionConfig};
 use crate::mps::Kinematics;
 

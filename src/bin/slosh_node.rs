@@ -1,0 +1,9 @@
+//! slosh_node: the ROS 2 node (README "The ROS 2 node"). Start it through scripts/netns.sh on
+//! shared machines so DDS stays on loopback.
+
+fn main() {
+    // the recorder (SPEC §7) plugs in here as the tap
+    let code = slosh::ros::node::main_with_tap(std::sync::Arc::new(slosh::ros::NoTap));
+    // exit without tearing DDS down: peers see the participant go through its lease
+    std::process::exit(code);
+}

@@ -1,0 +1,805 @@
+//! Platform samples (pose, twist, odometry, IMU) → tank-frame kinematics (SPEC §3 "From
+//! platform topics to tank motion"). Pure: no ROS types, no clocks; stamps (s) drive time.
+//!
+//! World frame: z up (REP-103), gravity (0, 0, −g). The tank frame is fixed in the platform
+//! frame by `mount_xyz` / `mount_rpy` (tank origin and orientation in the platform frame).
+//! The section is the tank's x–z plane; its normal is tank +y.
+//!
+//! Per accepted pose sample: velocities come from the matching twist (or odometry) when one
+//! is within `twist_tolerance`, else from differencing poses; the tank origin's velocity is
+//! v_P + ω × r; angular and linear accelerations are backward differences of those velocities
+//! through a first-order causal low-pass at `cutoff_hz`; with a recent IMU sample the linear
+//! acceleration is R f_b + g instead (f_b: specific force). Everything is rotated into the tank
+//! frame and reduced to the plane; the out-of-plane parts are kept for diagnostics.
+
+use crate::mps::Kinematics;
+use std::collections::VecDeque;
+
+type V3 = [f64; 3];
+type M3 = [[f64; 3]; 3];
+
+fn cross(a: V3, b: V3) -> V3 {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+fn add(a: V3, b: V3) -> V3 {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+fn sub(a: V3, b: V3) -> V3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn scale(a: V3, s: f64) -> V3 {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+fn norm(a: V3) -> f64 {
+    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
+}
+fn mul(m: &M3, v: V3) -> V3 {
+    [0, 1, 2].map(|i| m[i][0] * v[0] + m[i][1] * v[1] + m[i][2] * v[2])
+}
+fn mul_t(m: &M3, v: V3) -> V3 {
+    [0, 1, 2].map(|i| m[0][i] * v[0] + m[1][i] * v[1] + m[2][i] * v[2])
+}
+fn matmul(a: &M3, b: &M3) -> M3 {
+    let mut o = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            o[i][j] = (0..3).map(|k| a[i][k] * b[k][j]).sum();
+        }
+    }
+    o
+}
+
+/// Rotation matrix of a unit quaternion (x, y, z, w).
+pub fn quat_to_matrix(q: [f64; 4]) -> M3 {
+    let [x, y, z, w] = q;
+    [
+        [
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y - z * w),
+            2.0 * (x * z + y * w),
+        ],
+        [
+            2.0 * (x * y + z * w),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z - x * w),
+        ],
+        [
+            2.0 * (x * z - y * w),
+            2.0 * (y * z + x * w),
+            1.0 - 2.0 * (x * x + y * y),
+        ],
+    ]
+}
+
+/// Rotation of fixed-axis roll, pitch, yaw (rad), R = Rz(yaw) Ry(pitch) Rx(roll) as in ROS.
+pub fn rpy_to_matrix(rpy: V3) -> M3 {
+    let (sr, cr) = rpy[0].sin_cos();
+    let (sp, cp) = rpy[1].sin_cos();
+    let (sy, cy) = rpy[2].sin_cos();
+    [
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ]
+}
+
+/// Quaternion (x, y, z, w) of fixed-axis roll, pitch, yaw.
+pub fn rpy_to_quat(rpy: V3) -> [f64; 4] {
+    let (sr, cr) = (0.5 * rpy[0]).sin_cos();
+    let (sp, cp) = (0.5 * rpy[1]).sin_cos();
+    let (sy, cy) = (0.5 * rpy[2]).sin_cos();
+    [
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+        cr * cp * cy + sr * sp * sy,
+    ]
+}
+
+/// Body-frame rotation vector taking q0 to q1 (q1 = q0 ⊗ exp(v/2)).
+fn rotation_between(q0: [f64; 4], q1: [f64; 4]) -> V3 {
+    // conj(q0) ⊗ q1
+    let [ax, ay, az, aw] = [-q0[0], -q0[1], -q0[2], q0[3]];
+    let [bx, by, bz, bw] = q1;
+    let mut d = [
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    ];
+    if d[3] < 0.0 {
+        d = d.map(|v| -v); // shortest way round
+    }
+    let s = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    if s < 1e-15 {
+        return [2.0 * d[0], 2.0 * d[1], 2.0 * d[2]];
+    }
+    let angle = 2.0 * s.atan2(d[3]);
+    [d[0] / s * angle, d[1] / s * angle, d[2] / s * angle]
+}
+
+/// Settings of the platform coupling (node parameters `mount.*` and `input.*`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlatformConfig {
+    /// m, tank-frame origin in the platform frame.
+    pub mount_xyz: V3,
+    /// rad, tank-frame orientation in the platform frame (fixed-axis roll, pitch, yaw).
+    pub mount_rpy: V3,
+    /// m/s²
+    pub gravity: f64,
+    /// Hz, cutoff of the first-order low-pass on differentiated accelerations; 0 = none.
+    pub cutoff_hz: f64,
+    /// Twist (TwistStamped) is expressed in the platform (body) frame; false = world frame.
+    /// Odometry twist is always body (nav_msgs convention).
+    pub twist_in_body: bool,
+    /// s, a twist (or IMU) sample is used with a pose when their stamps differ by at most this.
+    pub twist_tolerance: f64,
+    /// m/s², s⁻²: accelerations beyond these are clamped to them.
+    pub max_linear_acceleration: f64,
+    pub max_angular_acceleration: f64,
+    /// s, a larger gap between pose stamps clears the history and resets the solver.
+    pub max_gap: f64,
+    /// s, a stamp further back than this is a restart (bag replay): history cleared, solver
+    /// reset; smaller steps back are rejected.
+    pub restart_threshold: f64,
+    /// s, history kept for interpolation behind the newest sample.
+    pub history: f64,
+}
+
+impl Default for PlatformConfig {
+    fn default() -> Self {
+        Self {
+            mount_xyz: [0.0; 3],
+            mount_rpy: [0.0; 3],
+            gravity: 9.81,
+            cutoff_hz: 5.0,
+            twist_in_body: true,
+            twist_tolerance: 0.02,
+            max_linear_acceleration: 50.0,
+            max_angular_acceleration: 50.0,
+            max_gap: 0.5,
+            restart_threshold: 1.0,
+            history: 10.0,
+        }
+    }
+}
+
+/// One platform sample. Quaternions are (x, y, z, w); twist and IMU vectors per their frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Sample {
+    Pose {
+        t: f64,
+        p: V3,
+        q: [f64; 4],
+    },
+    /// linear velocity of the platform origin and angular velocity
+    Twist {
+        t: f64,
+        v: V3,
+        w: V3,
+    },
+    /// nav_msgs/Odometry: pose in the world, twist in the body frame
+    Odometry {
+        t: f64,
+        p: V3,
+        q: [f64; 4],
+        v: V3,
+        w: V3,
+    },
+    /// specific force f = a − g in the body (platform) frame, m/s²
+    Imu {
+        t: f64,
+        f: V3,
+    },
+}
+
+impl Sample {
+    pub fn time(&self) -> f64 {
+        match *self {
+            Sample::Pose { t, .. } | Sample::Twist { t, .. } | Sample::Odometry { t, .. } | Sample::Imu { t, .. } => t,
+        }
+    }
+}
+
+/// What happened to a sample that was not simply accepted.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Event {
+    /// dropped; the reason says why
+    Rejected(String),
+    /// used with an acceleration limited to its bound
+    Clamped(String),
+    /// history cleared: the solver must restart from rest at the new time
+    Reset(String),
+}
+
+impl Event {
+    pub fn reason(&self) -> &str {
+        match self {
+            Event::Rejected(r) | Event::Clamped(r) | Event::Reset(r) => r,
+        }
+    }
+}
+
+/// Out-of-plane magnitudes in the tank frame (dropped by the 2-D section): gravity and
+/// origin acceleration along tank y (m/s²), angular velocity and acceleration about tank x
+/// and z (rad/s, rad/s²).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct OutOfPlane {
+    pub gravity: f64,
+    pub acceleration: f64,
+    pub omega: f64,
+    pub alpha: f64,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct KinSample {
+    t: f64,
+    kin: Kinematics,
+    oop: OutOfPlane,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct PoseState {
+    t: f64,
+    p: V3,
+    q: [f64; 4],
+    /// world velocity of the tank origin and world angular velocity
+    v_tank: V3,
+    omega: V3,
+    /// filtered world accelerations
+    a: V3,
+    alpha: V3,
+}
+
+/// Platform samples → tank kinematics at any time up to the newest sample.
+#[derive(Clone, Debug)]
+pub struct PlatformMotion {
+    pub cfg: PlatformConfig,
+    r_pt: M3,
+    history: VecDeque<KinSample>,
+    last: Option<PoseState>,
+    twist: Option<(f64, V3, V3, bool)>,
+    imu: Option<(f64, V3)>,
+    /// accepted pose samples since the start
+    pub accepted: u64,
+}
+
+impl PlatformMotion {
+    pub fn new(cfg: PlatformConfig) -> Self {
+        Self {
+            r_pt: rpy_to_matrix(cfg.mount_rpy),
+            cfg,
+            history: VecDeque::new(),
+            last: None,
+            twist: None,
+            imu: None,
+            accepted: 0,
+        }
+    }
+
+    /// Changes the live settings (cutoff and bounds); the mount is fixed.
+    pub fn set_filter(&mut self, cutoff_hz: f64, max_linear: f64, max_angular: f64) {
+        self.cfg.cutoff_hz = cutoff_hz;
+        self.cfg.max_linear_acceleration = max_linear;
+        self.cfg.max_angular_acceleration = max_angular;
+    }
+
+    /// Forgets everything (after a reset the next pose starts from rest).
+    pub fn clear(&mut self) {
+        self.history.clear();
+        self.last = None;
+        self.twist = None;
+        self.imu = None;
+    }
+
+    pub fn newest_time(&self) -> Option<f64> {
+        self.history.back().map(|k| k.t)
+    }
+    pub fn oldest_time(&self) -> Option<f64> {
+        self.history.front().map(|k| k.t)
+    }
+
+    /// Takes one sample; returns what was not plainly accepted.
+    pub fn push(&mut self, s: Sample) -> Vec<Event> {
+        let mut ev = vec![];
+        let finite = |a: &[f64]| a.iter().all(|v| v.is_finite());
+        match s {
+            Sample::Twist { t, v, w } => {
+                if !finite(&[t]) || !finite(&v) || !finite(&w) {
+                    ev.push(Event::Rejected(format!("twist at t={t}: non-finite value")));
+                } else if self.twist.is_some_and(|tw| t < tw.0) {
+                    ev.push(Event::Rejected(format!(
+                        "twist at t={t}: stamp before the previous twist"
+                    )));
+                } else {
+                    self.twist = Some((t, v, w, self.cfg.twist_in_body));
+                }
+            }
+            Sample::Imu { t, f } => {
+                if !finite(&[t]) || !finite(&f) {
+                    ev.push(Event::Rejected(format!("imu at t={t}: non-finite value")));
+                } else if norm(f) > self.cfg.max_linear_acceleration + self.cfg.gravity {
+                    ev.push(Event::Rejected(format!(
+                        "imu at t={t}: specific force {:.3} m/s² beyond the bound {} + g",
+                        norm(f),
+                        self.cfg.max_linear_acceleration
+                    )));
+                } else {
+                    self.imu = Some((t, f));
+                }
+            }
+            Sample::Odometry { t, p, q, v, w } => {
+                if finite(&[t]) && finite(&v) && finite(&w) {
+                    self.twist = Some((t, v, w, true));
+                }
+                ev.extend(self.push_pose(t, p, q));
+            }
+            Sample::Pose { t, p, q } => ev.extend(self.push_pose(t, p, q)),
+        }
+        ev
+    }
+
+    fn push_pose(&mut self, t: f64, p: V3, q: [f64; 4]) -> Vec<Event> {
+        let mut ev = vec![];
+        if !t.is_finite() || !p.iter().chain(q.iter()).all(|v| v.is_finite()) {
+            return vec![Event::Rejected(format!(
+                "pose at t={t}: NaN or Inf in stamp, position or orientation"
+            ))];
+        }
+        let qn = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
+        if qn < 1e-9 {
+            return vec![Event::Rejected(format!("pose at t={t}: zero quaternion"))];
+        }
+        if (qn - 1.0).abs() > 1e-2 {
+            return vec![Event::Rejected(format!(
+                "pose at t={t}: non-unit quaternion (|q| = {qn:.4})"
+            ))];
+        }
+        let q = q.map(|v| v / qn);
+        if let Some(last) = self.last {
+            let dt = t - last.t;
+            if dt == 0.0 {
+                return vec![Event::Rejected(format!("pose at t={t}: duplicated stamp"))];
+            }
+            if dt < 0.0 {
+                if -dt > self.cfg.restart_threshold {
+                    self.clear();
+                    ev.push(Event::Reset(format!(
+                        "time jumped back by {:.3} s (restarted bag?): history cleared, solver reset to rest",
+                        -dt
+                    )));
+                } else {
+                    return vec![Event::Rejected(format!(
+                        "pose at t={t}: stamp {:.4} s behind the previous one",
+                        -dt
+                    ))];
+                }
+            } else if dt > self.cfg.max_gap {
+                self.clear();
+                ev.push(Event::Reset(format!(
+                    "gap of {dt:.3} s between poses (> input.max_gap {} s): history cleared, solver reset to rest",
+                    self.cfg.max_gap
+                )));
+            }
+        }
+        let r_wp = quat_to_matrix(q);
+        let r_w = mul(&r_wp, self.cfg.mount_xyz);
+        let twist = self.twist.filter(|tw| (tw.0 - t).abs() <= self.cfg.twist_tolerance);
+        let (v_p, omega) = match (twist, self.last) {
+            (Some((_, v, w, body)), _) => {
+                if body {
+                    (mul(&r_wp, v), mul(&r_wp, w))
+                } else {
+                    (v, w)
+                }
+            }
+            (None, Some(last)) => {
+                let dt = t - last.t;
+                let wb = scale(rotation_between(last.q, q), 1.0 / dt);
+                (scale(sub(p, last.p), 1.0 / dt), mul(&r_wp, wb))
+            }
+            (None, None) => ([0.0; 3], [0.0; 3]),
+        };
+        let v_tank = add(v_p, cross(omega, r_w));
+        let (mut a, mut alpha) = match self.last {
+            Some(last) => {
+                let dt = t - last.t;
+                let k = if self.cfg.cutoff_hz > 0.0 {
+                    1.0 - (-2.0 * std::f64::consts::PI * self.cfg.cutoff_hz * dt).exp()
+                } else {
+                    1.0
+                };
+                let a_raw = scale(sub(v_tank, last.v_tank), 1.0 / dt);
+                let al_raw = scale(sub(omega, last.omega), 1.0 / dt);
+                (
+                    add(last.a, scale(sub(a_raw, last.a), k)),
+                    add(last.alpha, scale(sub(al_raw, last.alpha), k)),
+                )
+            }
+            None => ([0.0; 3], [0.0; 3]),
+        };
+        let g_w = [0.0, 0.0, -self.cfg.gravity];
+        // the measured specific force replaces the differentiated acceleration (IMU at the
+        // platform origin; the tank origin adds the rigid-body terms)
+        let a_used = match self
+            .imu
+            .filter(|im| (im.0 - t).abs() <= self.cfg.twist_tolerance.max(0.05))
+        {
+            Some((_, f)) => {
+                let a_p = add(mul(&r_wp, f), g_w);
+                add(add(a_p, cross(alpha, r_w)), cross(omega, cross(omega, r_w)))
+            }
+            None => a,
+        };
+        let mut a_used = a_used;
+        let na = norm(a_used);
+        if na > self.cfg.max_linear_acceleration {
+            ev.push(Event::Clamped(format!(
+                "pose at t={t}: tank acceleration {na:.2} m/s² clamped to input.max_linear_acceleration {}",
+                self.cfg.max_linear_acceleration
+            )));
+            a_used = scale(a_used, self.cfg.max_linear_acceleration / na);
+            a = scale(a, (self.cfg.max_linear_acceleration / norm(a).max(1e-300)).min(1.0));
+        }
+        let nal = norm(alpha);
+        if nal > self.cfg.max_angular_acceleration {
+            ev.push(Event::Clamped(format!(
+                "pose at t={t}: angular acceleration {nal:.2} rad/s² clamped to input.max_angular_acceleration {}",
+                self.cfg.max_angular_acceleration
+            )));
+            alpha = scale(alpha, self.cfg.max_angular_acceleration / nal);
+        }
+        let r_wt = matmul(&r_wp, &self.r_pt);
+        let (g_t, a_t, w_t, al_t) = (
+            mul_t(&r_wt, g_w),
+            mul_t(&r_wt, a_used),
+            mul_t(&r_wt, omega),
+            mul_t(&r_wt, alpha),
+        );
+        let kin = Kinematics {
+            g: [g_t[0], g_t[2]],
+            a_o: [a_t[0], a_t[2]],
+            omega: w_t[1],
+            alpha: al_t[1],
+        };
+        let oop = OutOfPlane {
+            gravity: g_t[1].abs(),
+            acceleration: a_t[1].abs(),
+            omega: w_t[0].hypot(w_t[2]),
+            alpha: al_t[0].hypot(al_t[2]),
+        };
+        self.last = Some(PoseState {
+            t,
+            p,
+            q,
+            v_tank,
+            omega,
+            a,
+            alpha,
+        });
+        self.history.push_back(KinSample { t, kin, oop });
+        while self.history.len() > 2 && self.history[0].t < t - self.cfg.history {
+            self.history.pop_front();
+        }
+        self.accepted += 1;
+        ev
+    }
+
+    fn bracket(&self, t: f64) -> Option<(usize, usize, f64)> {
+        let n = self.history.len();
+        if n == 0 {
+            return None;
+        }
+        if t <= self.history[0].t {
+            return Some((0, 0, 0.0));
+        }
+        if t >= self.history[n - 1].t {
+            return Some((n - 1, n - 1, 0.0));
+        }
+        let k = self.history.partition_point(|s| s.t <= t) - 1;
+        let (a, b) = (&self.history[k], &self.history[k + 1]);
+        Some((k, k + 1, (t - a.t) / (b.t - a.t)))
+    }
+
+    /// Tank-frame kinematics at stamp t, linear between samples, held outside them; gravity
+    /// only (upright, at rest) before any sample.
+    pub fn kinematics_at(&self, t: f64) -> Kinematics {
+        let Some((i, j, s)) = self.bracket(t) else {
+            return Kinematics {
+                g: [0.0, -self.cfg.gravity],
+                ..Default::default()
+            };
+        };
+        let (a, b) = (&self.history[i].kin, &self.history[j].kin);
+        let l = |x: f64, y: f64| x + s * (y - x);
+        Kinematics {
+            g: [l(a.g[0], b.g[0]), l(a.g[1], b.g[1])],
+            a_o: [l(a.a_o[0], b.a_o[0]), l(a.a_o[1], b.a_o[1])],
+            omega: l(a.omega, b.omega),
+            alpha: l(a.alpha, b.alpha),
+        }
+    }
+
+    /// Out-of-plane magnitudes at stamp t (nearest earlier sample).
+    pub fn out_of_plane_at(&self, t: f64) -> OutOfPlane {
+        self.bracket(t).map(|(i, _, _)| self.history[i].oop).unwrap_or_default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{HarmonicConfig, MotionConfig};
+    use crate::motion::{Motion, Prescribed};
+
+    fn qy(th: f64) -> [f64; 4] {
+        [0.0, (0.5 * th).sin(), 0.0, (0.5 * th).cos()]
+    }
+
+    /// Pure roll of the platform about its origin (a pivot 0.3 m above and 0.54 m right of the
+    /// tank origin) against the prescribed roll about the same pivot, whose kinematics come
+    /// from exact differentiation: tilt, ω, α and the Euler and centripetal terms agree.
+    #[test]
+    fn roll_about_pivot_gives_tilt_euler_and_centripetal_terms() {
+        let (amp_deg, w) = (5.0f64, 1.3);
+        let (px, pz) = (0.54, 0.3);
+        let a = amp_deg.to_radians();
+        let mut pm = PlatformMotion::new(PlatformConfig {
+            mount_xyz: [-px, 0.0, -pz],
+            cutoff_hz: 50.0,
+            ..Default::default()
+        });
+        let pre = Prescribed {
+            cfg: MotionConfig {
+                roll: HarmonicConfig {
+                    amplitude: amp_deg,
+                    frequency: w,
+                    phase_deg: 0.0,
+                },
+                pivot_x: px,
+                pivot_z: pz,
+                ..Default::default()
+            },
+        };
+        let rate = 1000.0;
+        for k in 0..=4000 {
+            let t = k as f64 / rate;
+            let th = a * (w * t).sin();
+            let om = a * w * (w * t).cos();
+            assert!(pm
+                .push(Sample::Twist {
+                    t,
+                    v: [0.0; 3],
+                    w: [0.0, om, 0.0]
+                })
+                .is_empty());
+            assert!(pm
+                .push(Sample::Pose {
+                    t,
+                    p: [0.0; 3],
+                    q: qy(th)
+                })
+                .is_empty());
+        }
+        let euler_scale = a * w * w * (px * px + pz * pz).sqrt(); // m/s², largest Euler term
+        for &t in &[2.0, 2.7, 3.3, 3.9] {
+            let k = pm.kinematics_at(t);
+            let e = pre.kinematics(t);
+            let th = a * (w * t).sin();
+            assert!((k.g[0] - 9.81 * th.sin()).abs() < 1e-9 && (k.g[1] + 9.81 * th.cos()).abs() < 1e-9);
+            assert!((k.omega - e.omega).abs() < 1e-9, "{t}");
+            // filter lag at 50 Hz for a 0.2 Hz signal and one backward step: < 1 % of α_max
+            assert!(
+                (k.alpha - e.alpha).abs() < 0.01 * a * w * w,
+                "{t}: {} vs {}",
+                k.alpha,
+                e.alpha
+            );
+            for &(x, z) in &[(px, pz), (0.0, 0.0), (1.08, 0.0), (px, pz + 0.6)] {
+                let (f, fe) = (k.force(x, z, 0.0, 0.0), e.force(x, z, 0.0, 0.0));
+                for c in 0..2 {
+                    assert!(
+                        (f[c] - fe[c]).abs() < 0.01 * euler_scale,
+                        "t {t} at ({x},{z}): {f:?} vs {fe:?}"
+                    );
+                }
+            }
+            // at the pivot only gravity is felt
+            let f = k.force(px, pz, 0.0, 0.0);
+            assert!((f[0] - k.g[0]).abs() < 0.01 * euler_scale && (f[1] - k.g[1]).abs() < 0.01 * euler_scale);
+        }
+    }
+
+    /// Pure sway x = A sin ωt: the force is −a_O = +A ω² sin ωt along x.
+    #[test]
+    fn sway_gives_minus_origin_acceleration() {
+        let (amp, w) = (0.01, 3.62);
+        let mut pm = PlatformMotion::new(PlatformConfig {
+            cutoff_hz: 50.0,
+            ..Default::default()
+        });
+        let rate = 1000.0;
+        for k in 0..=3000 {
+            let t = k as f64 / rate;
+            pm.push(Sample::Twist {
+                t,
+                v: [amp * w * (w * t).cos(), 0.0, 0.0],
+                w: [0.0; 3],
+            });
+            assert!(pm
+                .push(Sample::Pose {
+                    t,
+                    p: [amp * (w * t).sin(), 0.0, 0.0],
+                    q: [0.0, 0.0, 0.0, 1.0]
+                })
+                .is_empty());
+        }
+        for &t in &[1.5, 2.0, 2.5, 2.9] {
+            let f = pm.kinematics_at(t).force(0.3, 0.2, 0.0, 0.0);
+            let want = amp * w * w * (w * t).sin();
+            assert!((f[0] - want).abs() < 0.02 * amp * w * w, "{t}: {} vs {want}", f[0]);
+            assert!((f[1] + 9.81).abs() < 1e-9);
+        }
+    }
+
+    /// Pose-only input (no twist): velocities from differencing poses give the same sway.
+    #[test]
+    fn pose_only_input_is_differentiated() {
+        let (amp, w) = (0.01, 3.62);
+        let mut pm = PlatformMotion::new(PlatformConfig {
+            cutoff_hz: 20.0,
+            ..Default::default()
+        });
+        for k in 0..=3000 {
+            let t = k as f64 / 500.0;
+            pm.push(Sample::Pose {
+                t,
+                p: [amp * (w * t).sin(), 0.0, 0.0],
+                q: [0.0, 0.0, 0.0, 1.0],
+            });
+        }
+        let t = 5.0;
+        let f = pm.kinematics_at(t).force(0.0, 0.0, 0.0, 0.0);
+        // backward differences and a 20 Hz filter lag ~ 1/500 + 1/(2π·20) s: 0.04 rad of phase
+        assert!(
+            (f[0] - amp * w * w * (w * t).sin()).abs() < 0.06 * amp * w * w,
+            "{}",
+            f[0]
+        );
+    }
+
+    /// IMU specific force: at rest it reads +g up; accelerating at 0.5 m/s² along x it reads
+    /// (0.5, 0, g) and the tank feels −0.5.
+    #[test]
+    fn imu_specific_force_gives_acceleration() {
+        let mut pm = PlatformMotion::new(PlatformConfig::default());
+        for k in 0..100 {
+            let t = k as f64 * 0.01;
+            pm.push(Sample::Imu { t, f: [0.5, 0.0, 9.81] });
+            pm.push(Sample::Pose {
+                t,
+                p: [0.0; 3],
+                q: [0.0, 0.0, 0.0, 1.0],
+            });
+        }
+        let k = pm.kinematics_at(0.95);
+        assert!((k.a_o[0] - 0.5).abs() < 1e-12 && k.a_o[1].abs() < 1e-12, "{k:?}");
+    }
+
+    /// A tank mounted athwartships (yaw 90°) is driven by platform roll, not pitch; pitch shows
+    /// up as out-of-plane gravity.
+    #[test]
+    fn mount_transform_selects_the_driving_rotation() {
+        let phi = 3f64.to_radians();
+        let cfg = PlatformConfig {
+            mount_rpy: [0.0, 0.0, std::f64::consts::FRAC_PI_2],
+            ..Default::default()
+        };
+        let mut pm = PlatformMotion::new(cfg.clone());
+        pm.push(Sample::Pose {
+            t: 0.0,
+            p: [0.0; 3],
+            q: rpy_to_quat([phi, 0.0, 0.0]),
+        });
+        let k = pm.kinematics_at(0.0);
+        assert!((k.g[0].abs() - 9.81 * phi.sin()).abs() < 1e-12 && pm.out_of_plane_at(0.0).gravity < 1e-12);
+        let mut pm = PlatformMotion::new(cfg);
+        pm.push(Sample::Pose {
+            t: 0.0,
+            p: [0.0; 3],
+            q: rpy_to_quat([0.0, phi, 0.0]),
+        });
+        let k = pm.kinematics_at(0.0);
+        assert!(k.g[0].abs() < 1e-12 && (pm.out_of_plane_at(0.0).gravity - 9.81 * phi.sin()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bad_samples_are_rejected_clamped_or_reset() {
+        let id = [0.0, 0.0, 0.0, 1.0];
+        let mut pm = PlatformMotion::new(PlatformConfig::default());
+        assert!(pm
+            .push(Sample::Pose {
+                t: 10.0,
+                p: [0.0; 3],
+                q: id
+            })
+            .is_empty());
+        let is = |ev: Vec<Event>, pat: &str| ev.len() == 1 && ev[0].reason().contains(pat);
+        assert!(is(
+            pm.push(Sample::Pose {
+                t: 10.01,
+                p: [f64::NAN, 0.0, 0.0],
+                q: id
+            }),
+            "NaN"
+        ));
+        assert!(is(
+            pm.push(Sample::Pose {
+                t: 10.01,
+                p: [0.0; 3],
+                q: [0.0; 4]
+            }),
+            "zero quaternion"
+        ));
+        assert!(is(
+            pm.push(Sample::Pose {
+                t: 10.01,
+                p: [0.0; 3],
+                q: [0.0, 0.0, 0.0, 2.0]
+            }),
+            "non-unit"
+        ));
+        assert!(is(
+            pm.push(Sample::Pose {
+                t: 10.0,
+                p: [0.0; 3],
+                q: id
+            }),
+            "duplicated"
+        ));
+        assert!(is(
+            pm.push(Sample::Pose {
+                t: 9.9,
+                p: [0.0; 3],
+                q: id
+            }),
+            "behind"
+        ));
+        assert!(is(
+            pm.push(Sample::Twist {
+                t: f64::INFINITY,
+                v: [0.0; 3],
+                w: [0.0; 3]
+            }),
+            "non-finite"
+        ));
+        // a 1 m jump in 10 ms through a twist that says 100 m/s: acceleration clamped
+        pm.push(Sample::Twist {
+            t: 10.01,
+            v: [100.0, 0.0, 0.0],
+            w: [0.0; 3],
+        });
+        let ev = pm.push(Sample::Pose {
+            t: 10.01,
+            p: [1.0, 0.0, 0.0],
+            q: id,
+        });
+        assert!(matches!(&ev[0], Event::Clamped(r) if r.contains("clamped")), "{ev:?}");
+        let k = pm.kinematics_at(10.01);
+        assert!((k.a_o[0].hypot(k.a_o[1]) - 50.0).abs() < 1e-9, "{k:?}");
+        // gap and restart
+        assert!(
+            matches!(&pm.push(Sample::Pose { t: 12.0, p: [0.0; 3], q: id })[0], Event::Reset(r) if r.contains("gap"))
+        );
+        assert!(
+            matches!(&pm.push(Sample::Pose { t: 3.0, p: [0.0; 3], q: id })[0], Event::Reset(r) if r.contains("jumped back"))
+        );
+        let k = pm.kinematics_at(3.0);
+        assert!(k.g[1] == -9.81 && k.a_o == [0.0, 0.0] && k.alpha == 0.0);
+        assert_eq!(pm.newest_time(), Some(3.0));
+    }
+}

@@ -1,0 +1,151 @@
+//! The ROS 2 node (`slosh_node`): command line, parameters, subscriptions, the soft real-time
+//! solver loop, publishers, diagnostics. See README "The ROS 2 node".
+//!
+//! Threads: the ros2-client spinner (discovery) on its own executor thread; the I/O thread
+//! (subscriptions, parameter services, signals); the solver thread (rayon inside the step);
+//! the publisher thread. They talk through bounded drop-oldest queues ([`Ring`]) only, so a
+//! slow peer never blocks the solver.
+
+pub mod args;
+pub mod node;
+pub mod params;
+
+use std::collections::VecDeque;
+use std::sync::{Condvar, Mutex};
+use std::time::Duration;
+
+/// Where every subscribed and published message passes, for the recorder (SPEC §7). The
+/// default does nothing; [`node::run`] takes one as a trait object.
+pub trait Tap: Send + Sync {
+    /// Called once per topic before any message: topic (absolute), ROS type name
+    /// ("geometry_msgs/msg/PoseStamped"), offered QoS as a short description.
+    fn declare(&self, _topic: &str, _ros_type: &str, _qos: &str) {}
+    /// false: skip serialising messages for [`Tap::tap`].
+    fn enabled(&self) -> bool {
+        false
+    }
+    /// One message: its CDR bytes with the 4-byte encapsulation header (as on the wire),
+    /// log time = receive (or send) time, publish time = message stamp, both ns since epoch.
+    /// Must not block.
+    fn tap(&self, _topic: &str, _ros_type: &str, _cdr: &[u8], _log_time_ns: i64, _publish_time_ns: i64) {}
+    /// Clean shutdown: the last call, where a recorder finalises its file.
+    fn finish(&self) {}
+}
+
+/// The no-op tap.
+pub struct NoTap;
+impl Tap for NoTap {}
+
+/// CDR bytes of a message with the little-endian encapsulation header `00 01 00 00`.
+pub fn cdr_bytes<T: serde::Serialize>(m: &T) -> Vec<u8> {
+    let mut out = vec![0u8, 1, 0, 0];
+    match cdr_encoding::to_vec::<T, byteorder::LittleEndian>(m) {
+        Ok(b) => out.extend(b),
+        Err(e) => tracing::error!("CDR serialisation failed: {e}"),
+    }
+    out
+}
+
+/// ns since the Unix epoch, wall clock.
+pub fn wall_ns() -> i64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos() as i64)
+        .unwrap_or(0)
+}
+
+/// A bounded queue that drops its oldest entry when full (newest data wins in real time).
+pub struct Ring<T> {
+    q: Mutex<VecDeque<T>>,
+    cv: Condvar,
+    cap: usize,
+    dropped: std::sync::atomic::AtomicU64,
+}
+
+impl<T> Ring<T> {
+    pub fn new(cap: usize) -> Self {
+        Self {
+            q: Mutex::new(VecDeque::with_capacity(cap)),
+            cv: Condvar::new(),
+            cap: cap.max(1),
+            dropped: 0.into(),
+        }
+    }
+    /// Never blocks beyond the lock.
+    pub fn push(&self, v: T) {
+        let mut q = self.q.lock().unwrap_or_else(|e| e.into_inner());
+        if q.len() >= self.cap {
+            q.pop_front();
+            self.dropped.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        }
+        q.push_back(v);
+        drop(q);
+        self.cv.notify_one();
+    }
+    pub fn drain(&self) -> Vec<T> {
+        let mut q = self.q.lock().unwrap_or_else(|e| e.into_inner());
+        q.drain(..).collect()
+    }
+    /// Waits up to `timeout` for an entry, then drains.
+    pub fn wait_drain(&self, timeout: Duration) -> Vec<T> {
+        let q = self.q.lock().unwrap_or_else(|e| e.into_inner());
+        let (mut q, _) = self
+            .cv
+            .wait_timeout_while(q, timeout, |q| q.is_empty())
+            .unwrap_or_else(|e| e.into_inner());
+        q.drain(..).collect()
+    }
+    pub fn wake(&self) {
+        self.cv.notify_all();
+    }
+    pub fn dropped(&self) -> u64 {
+        self.dropped.load(std::sync::atomic::Ordering::Relaxed)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ring_drops_oldest() {
+        let r = Ring::new(3);
+        for k in 0..5 {
+            r.push(k);
+        }
+        assert_eq!(r.drain(), vec![2, 3, 4]);
+        assert_eq!(r.dropped(), 2);
+        assert!(r.wait_drain(Duration::from_millis(1)).is_empty());
+    }
+
+    #[test]
+    fn cdr_of_a_pose_stamped() {
+        use crate::msgs::*;
+        let m = PoseStamped {
+            header: Header {
+                stamp: Time { sec: 1, nanosec: 2 },
+                frame_id: "ab".into(),
+            },
+            pose: Pose::default(),
+        };
+        let b = cdr_bytes(&m);
+        // header, sec, nanosec, string length 3 ("ab\0"), 3 bytes + 1 padding (f64 align 8), then 7 f64
+        assert_eq!(&b[..4], &[0, 1, 0, 0]);
+        assert_eq!(&b[4..12], &[1, 0, 0, 0, 2, 0, 0, 0]);
+        assert_eq!(&b[12..16], &[3, 0, 0, 0]);
+        assert_eq!(&b[16..19], b"ab\0");
+        assert_eq!(b.len(), 4 + 8 + 4 + 3 + 1 + 7 * 8);
+        // the quaternion default is the identity: w = 1.0 last
+        assert_eq!(&b[b.len() - 8..], &1.0f64.to_le_bytes());
+        let back: PoseStamped = cdr_encoding::from_bytes::<PoseStamped, byteorder::LittleEndian>(&b[4..])
+            .unwrap()
+            .0;
+        assert_eq!(back, m);
+        let odom = Odometry::default();
+        let ob = cdr_bytes(&odom);
+        let back: Odometry = cdr_encoding::from_bytes::<Odometry, byteorder::LittleEndian>(&ob[4..])
+            .unwrap()
+            .0;
+        assert_eq!(back, odom);
+    }
+}
