@@ -161,7 +161,7 @@ impl Default for PlatformConfig {
             twist_tolerance: 0.02,
             max_linear_acceleration: 50.0,
             max_angular_acceleration: 50.0,
-            max_gap: 0.5,
+            max_gap: 1.0,
             restart_threshold: 1.0,
             history: 10.0,
         }

@@ -1078,8 +1078,17 @@ impl SolverLoop {
         self.last_ppe = (st.ppe.iterations, st.ppe.residual);
         meter.add(&st);
         let t_new = case.solver.t;
-        if st.diverged {
-            warn!("solver diverged at t = {t_new:.3} s: reset to rest (the solver is being reworked)");
+        let vmax = self.np.output.max_particle_speed;
+        let too_fast = vmax > 0.0 && case.solver.max_speed() > vmax;
+        if st.diverged || too_fast {
+            warn!(
+                "solver diverged at t = {t_new:.3} s ({}): reset to rest (the solver is being reworked)",
+                if st.diverged {
+                    "solver guard".to_string()
+                } else {
+                    format!("a particle faster than output.max_particle_speed {vmax} m/s")
+                }
+            );
             self.win.divergences += 1;
             self.total_divergences += 1;
             self.win.reason("solver diverged: reset to rest");

@@ -44,7 +44,7 @@ impl Default for InputParams {
             filter_cutoff: 5.0,
             max_linear_acceleration: 50.0,
             max_angular_acceleration: 50.0,
-            max_gap: 0.5,
+            max_gap: 1.0,
             restart_threshold: 1.0,
             twist_tolerance: 0.02,
             timeout: 1.0,
@@ -79,12 +79,14 @@ impl Default for FrameParams {
 pub struct OutputParams {
     pub cloud_rate: f64,
     pub diagnostics_rate: f64,
+    pub max_particle_speed: f64,
 }
 impl Default for OutputParams {
     fn default() -> Self {
         Self {
             cloud_rate: 1.0,
             diagnostics_rate: 1.0,
+            max_particle_speed: 2.0,
         }
     }
 }
@@ -108,6 +110,7 @@ impl NodeParams {
             ("input.timeout", i.timeout, 1e-3, 1e6),
             ("output.cloud_rate", self.output.cloud_rate, 0.0, 100.0),
             ("output.diagnostics_rate", self.output.diagnostics_rate, 0.01, 100.0),
+            ("output.max_particle_speed", self.output.max_particle_speed, 0.0, 1e3),
         ] {
             if !(v.is_finite() && v >= lo && v <= hi) {
                 return Err(format!("parameter `{k}` = {v}: expected a number in [{lo}, {hi}]"));
@@ -157,6 +160,7 @@ fn node_description(name: &str) -> &'static str {
         "frames.tank" => "Tank frame id of all outputs (x along the tank from the left wall, z up from the bottom). Default tank.",
         "output.cloud_rate" => "Hz, rate of the particle PointCloud2 on particles; 0 = off. Default 1. Range [0, 100]. Live.",
         "output.diagnostics_rate" => "Hz, rate of /diagnostics. Default 1. Range [0.01, 100].",
+        "output.max_particle_speed" => "m/s, a particle faster than this counts as solver divergence: the solver is reset to rest before the outputs go wrong (sloshing speeds are cm/s to dm/s); 0 = only the solver's own guard. Default 2. Range [0, 1000]. Live.",
         "use_sim_time" => "Use /clock (rosgraph_msgs/Clock) as time: the prescribed motion follows it. Default false.",
         _ => "",
     }
@@ -174,6 +178,7 @@ pub fn is_live(name: &str) -> bool {
             | "input.max_angular_acceleration"
             | "input.timeout"
             | "output.cloud_rate"
+            | "output.max_particle_speed"
     )
 }
 
