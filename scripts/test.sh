@@ -6,5 +6,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo test --release
+# the node binary the rclpy tests start (target/release/slosh_node)
+cargo build --release
 bash scripts/setup_test_env.sh
 scripts/netns.sh .venv/bin/python -m pytest -q tests/rclpy

@@ -146,8 +146,9 @@ pub struct PlatformConfig {
     /// s, a stamp further back than this is a restart (bag replay): history cleared, solver
     /// reset; smaller steps back are rejected.
     pub restart_threshold: f64,
-    /// s, history kept for interpolation behind the newest sample.
-    pub history: f64,
+    /// Samples kept at most for interpolation; the user drops older ones with
+    /// [`PlatformMotion::prune_before`] as the solver advances (a lagging solver keeps its inputs).
+    pub max_samples: usize,
 }
 
 impl Default for PlatformConfig {
@@ -163,7 +164,7 @@ impl Default for PlatformConfig {
             max_angular_acceleration: 50.0,
             max_gap: 1.0,
             restart_threshold: 1.0,
-            history: 10.0,
+            max_samples: 200_000,
         }
     }
 }
@@ -266,6 +267,8 @@ pub struct PlatformMotion {
     imu: Option<(f64, V3)>,
     /// accepted pose samples since the start
     pub accepted: u64,
+    /// pose samples that used an IMU acceleration
+    pub imu_used: u64,
 }
 
 impl PlatformMotion {
@@ -278,6 +281,7 @@ impl PlatformMotion {
             twist: None,
             imu: None,
             accepted: 0,
+            imu_used: 0,
         }
     }
 
@@ -294,6 +298,13 @@ impl PlatformMotion {
         self.last = None;
         self.twist = None;
         self.imu = None;
+    }
+
+    /// Drops samples no longer needed to interpolate at times ≥ t (keeps one before t).
+    pub fn prune_before(&mut self, t: f64) {
+        while self.history.len() > 2 && self.history[1].t <= t {
+            self.history.pop_front();
+        }
     }
 
     pub fn newest_time(&self) -> Option<f64> {
@@ -430,6 +441,7 @@ impl PlatformMotion {
             .filter(|im| (im.0 - t).abs() <= self.cfg.twist_tolerance.max(0.05))
         {
             Some((_, f)) => {
+                self.imu_used += 1;
                 let a_p = add(mul(&r_wp, f), g_w);
                 add(add(a_p, cross(alpha, r_w)), cross(omega, cross(omega, r_w)))
             }
@@ -482,7 +494,7 @@ impl PlatformMotion {
             alpha,
         });
         self.history.push_back(KinSample { t, kin, oop });
-        while self.history.len() > 2 && self.history[0].t < t - self.cfg.history {
+        while self.history.len() > self.cfg.max_samples.max(2) {
             self.history.pop_front();
         }
         self.accepted += 1;

@@ -212,6 +212,7 @@ pub fn run(argv: Vec<String>, tap: Arc<dyn Tap>) -> Result<(), String> {
             .create_topic(&parse_name(name)?, MessageTypeName::new(pkg, ty), &qos)
             .map_err(|e| format!("topic {name}: {e:?}"))?;
         tap.declare(name, M::TYPE_NAME, &format!("{qos:?}"));
+        info!("subscribing to {name} ({})", M::TYPE_NAME);
         Ok((
             node.create_subscription(&t, Some(qos))
                 .map_err(|e| format!("subscription {name}: {e:?}"))?,
@@ -392,8 +393,32 @@ pub fn run(argv: Vec<String>, tap: Arc<dyn Tap>) -> Result<(), String> {
     info!("{fqn} running");
     while !term.load(Ordering::Relaxed) {
         let mut busy = false;
+        // IMU and twist before poses: a pose pairs with the samples of its stamp
+        if let Some((s, topic)) = &imu_sub {
+            while let Some((m, _)) = take(s, topic) {
+                busy = true;
+                let st = m.header.stamp.to_nanos();
+                tap_msg(&*tap, topic, &m, wall_ns(), st);
+                in_ring.push(In::Sample(Sample::Imu {
+                    t: rel(st),
+                    f: m.linear_acceleration.arr(),
+                }));
+            }
+        }
+        if let Some((s, topic)) = &twist_sub {
+            while let Some((m, _)) = take(s, topic) {
+                busy = true;
+                let st = m.header.stamp.to_nanos();
+                tap_msg(&*tap, topic, &m, wall_ns(), st);
+                in_ring.push(In::Sample(Sample::Twist {
+                    t: rel(st),
+                    v: m.twist.linear.arr(),
+                    w: m.twist.angular.arr(),
+                }));
+            }
+        }
         if let Some((s, topic)) = &pose_sub {
-            while let Ok(Some((m, _))) = s.take() {
+            while let Some((m, _)) = take(s, topic) {
                 busy = true;
                 let st = m.header.stamp.to_nanos();
                 tap_msg(&*tap, topic, &m, wall_ns(), st);
@@ -405,20 +430,8 @@ pub fn run(argv: Vec<String>, tap: Arc<dyn Tap>) -> Result<(), String> {
                 }));
             }
         }
-        if let Some((s, topic)) = &twist_sub {
-            while let Ok(Some((m, _))) = s.take() {
-                busy = true;
-                let st = m.header.stamp.to_nanos();
-                tap_msg(&*tap, topic, &m, wall_ns(), st);
-                in_ring.push(In::Sample(Sample::Twist {
-                    t: rel(st),
-                    v: m.twist.linear.arr(),
-                    w: m.twist.angular.arr(),
-                }));
-            }
-        }
         if let Some((s, topic)) = &odom_sub {
-            while let Ok(Some((m, _))) = s.take() {
+            while let Some((m, _)) = take(s, topic) {
                 busy = true;
                 let st = m.header.stamp.to_nanos();
                 tap_msg(&*tap, topic, &m, wall_ns(), st);
@@ -432,19 +445,8 @@ pub fn run(argv: Vec<String>, tap: Arc<dyn Tap>) -> Result<(), String> {
                 }));
             }
         }
-        if let Some((s, topic)) = &imu_sub {
-            while let Ok(Some((m, _))) = s.take() {
-                busy = true;
-                let st = m.header.stamp.to_nanos();
-                tap_msg(&*tap, topic, &m, wall_ns(), st);
-                in_ring.push(In::Sample(Sample::Imu {
-                    t: rel(st),
-                    f: m.linear_acceleration.arr(),
-                }));
-            }
-        }
         if let Some((s, topic)) = &clock_sub {
-            while let Ok(Some((m, _))) = s.take() {
+            while let Some((m, _)) = take(s, topic) {
                 busy = true;
                 let st = m.clock.to_nanos();
                 tap_msg(&*tap, topic, &m, wall_ns(), st);
@@ -475,6 +477,16 @@ pub fn run(argv: Vec<String>, tap: Arc<dyn Tap>) -> Result<(), String> {
 /// The shutdown sequence after the threads have stopped: finalise recordings.
 pub fn shutdown_hook(tap: &dyn Tap) {
     tap.finish();
+}
+
+/// Next message of a subscription; a sample that does not decode is logged and skipped.
+fn take<M: Message + 'static>(s: &Subscription<M>, topic: &str) -> Option<(M, ros2_client::MessageInfo)> {
+    loop {
+        match s.take() {
+            Ok(m) => return m,
+            Err(e) => warn!("{topic}: message dropped: {e:?}"),
+        }
+    }
 }
 
 fn tap_msg<T: serde::Serialize + RosType>(tap: &dyn Tap, topic: &str, m: &T, log_ns: i64, pub_ns: i64) {
@@ -966,7 +978,10 @@ impl SolverLoop {
                         }
                     }
                     let newest = pm.newest_time();
-                    if let Some(tn) = newest {
+                    // with an IMU the first case waits for a pose paired with it, so it starts in
+                    // equilibrium with the measured acceleration
+                    let ready = !self.np.input.use_imu || pm.imu_used > 0 || self.case.is_some();
+                    if let (Some(tn), true) = (newest, ready) {
                         if reset || self.case.is_none() {
                             // (re)start at rest, in equilibrium with the newest sample
                             let kin = pm.kinematics_at(tn);
@@ -1141,6 +1156,10 @@ impl SolverLoop {
                     }));
                 }
             }
+            let t_abs = self.t0 + t_new;
+            if let Drive::Platform(pm) = &mut self.drive {
+                pm.prune_before(t_abs - 1.0);
+            }
             self.next_out += 1.0 / self.cfg.run.output_rate;
             if self.next_out <= t_new {
                 self.next_out = t_new + 1.0 / self.cfg.run.output_rate;
@@ -1230,9 +1249,13 @@ impl SolverLoop {
                 },
             );
         }
-        let (oop, accepted) = match &self.drive {
-            Drive::Platform(pm) => (pm.out_of_plane_at(pm.newest_time().unwrap_or(0.0)), pm.accepted),
-            Drive::Prescribed(_) => (Default::default(), 0),
+        let (oop, accepted, imu_used) = match &self.drive {
+            Drive::Platform(pm) => (
+                pm.out_of_plane_at(pm.newest_time().unwrap_or(0.0)),
+                pm.accepted,
+                pm.imu_used,
+            ),
+            Drive::Prescribed(_) => (Default::default(), 0, 0),
         };
         let input = DiagnosticStatus {
             level: if reasons.is_empty() {
@@ -1250,6 +1273,7 @@ impl SolverLoop {
             values: vec![
                 kv("source", self.np.input.source.clone()),
                 kv("samples_accepted_total", accepted.to_string()),
+                kv("samples_with_imu_total", imu_used.to_string()),
                 kv("rejected", w.rejected.to_string()),
                 kv("clamped", w.clamped_inputs.to_string()),
                 kv("resets", w.resets.to_string()),
@@ -1292,7 +1316,7 @@ fn platform_config(cfg: &Config, np: &NodeParams) -> PlatformConfig {
         max_angular_acceleration: np.input.max_angular_acceleration,
         max_gap: np.input.max_gap,
         restart_threshold: np.input.restart_threshold,
-        history: 10.0,
+        max_samples: 200_000,
     }
 }
 

@@ -318,3 +318,55 @@ def test_bad_samples_keep_node_alive_with_warnings(rclpy_context, node_process):
         assert proc.poll() is None, node_log(proc)
     finally:
         peer.close()
+
+
+def test_odometry_and_imu_input(rclpy_context, node_process):
+    """Odometry (fixed 36-double covariances on the wire) and Imu (specific force) as inputs: a
+    pose tilted 4° about the section normal with the IMU reading a 0.5 m/s² platform
+    acceleration along world x. The node decodes both: the case starts at rest in equilibrium with
+    f = Rᵀ(g − a), so the first loads (0.06 s, before the solver's spurious currents matter; the
+    longer window is the xfail test above) equal M f within 3 % of the weight, and the out-of-plane
+    gravity it reports is 0 within 1e-4 m/s²."""
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import Imu
+
+    theta, a_x = math.radians(4.0), 0.5
+    proc = node_process("-p", "input.source:=odometry", "-p", "input.use_imu:=true")
+    peer = Peer(rclpy_context, "odom_peer")
+    odom_pub = peer.node.create_publisher(Odometry, "/platform/odom", SENSOR)
+    imu_pub = peer.node.create_publisher(Imu, "/platform/imu", SENSOR)
+    q = quat_about_y(theta)
+    c, s = math.cos(theta), math.sin(theta)
+    # specific force in the body frame: Rᵀ (a − g_world), R = rotation about y by θ
+    fw = (a_x, 0.0, G)
+    f_body = (c * fw[0] - s * fw[2], 0.0, s * fw[0] + c * fw[2])
+
+    def publish():
+        now = peer.node.get_clock().now().to_msg()
+        o = Odometry()
+        o.header.stamp, o.header.frame_id, o.child_frame_id = now, "odom", "base_link"
+        o.pose.pose.orientation.x, o.pose.pose.orientation.y, o.pose.pose.orientation.z, o.pose.pose.orientation.w = q
+        o.pose.covariance[0] = o.twist.covariance[35] = 1e-4
+        odom_pub.publish(o)
+        i = Imu()
+        i.header.stamp, i.header.frame_id = now, "base_link"
+        i.linear_acceleration.x, i.linear_acceleration.y, i.linear_acceleration.z = f_body
+        i.orientation_covariance[0] = -1.0
+        imu_pub.publish(i)
+
+    try:
+        assert peer.spin_until(lambda: len(peer.loads) >= 3 and peer.diags, 30, publish), node_log(proc)
+        # body force in the tank frame: Rᵀ(g_world − a) with g_world = (0, 0, −g)
+        gx, gz = -a_x, -G
+        f = (c * gx - s * gz, s * gx + c * gz)
+        mass = RHO * L * H_LIQ * BREADTH
+        weight = mass * G
+        for w in peer.loads[:3]:
+            assert abs(w.wrench.force.x - mass * f[0]) < 0.03 * weight, (w.wrench.force.x, mass * f[0])
+            assert abs(w.wrench.force.z - mass * f[1]) < 0.03 * weight, (w.wrench.force.z, mass * f[1])
+        inputs = [kv for d in peer.diags for st in d.status if st.name == "slosh_node: input" for kv in st.values]
+        oop = [float(kv.value) for kv in inputs if kv.key == "out_of_plane_gravity_m_s2"]
+        assert oop and all(abs(v) < 1e-4 for v in oop), oop
+        assert proc.poll() is None
+    finally:
+        peer.close()

@@ -1,0 +1,121 @@
+"""Measures slosh_node's real-time factor and input-to-output latency (README "The ROS 2 node").
+
+Run inside the loopback-only namespace, after `cargo build --release`:
+    scripts/netns.sh .venv/bin/python scripts/measure_node.py [--runs 3] [--seconds 15]
+
+rtf:     config/molin_roll.yaml with input.source:=prescribed (the README command); the real-time
+         factor and mean step time from /diagnostics, after the first 3 s.
+latency: rclpy publishes a constant pose at 100 Hz stamped with the wall clock; for each
+         InterfaceHeights with stamp S, latency = its receive time − the send time of the first
+         pose stamped ≥ S (the sample that let the solver reach S). Medians per run.
+"""
+
+import argparse
+import bisect
+import os
+import pathlib
+import signal
+import statistics
+import subprocess
+import sys
+import time
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from slosh_msgs.msg import InterfaceHeights
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+BINARY = ROOT / "target" / "release" / "slosh_node"
+RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
+SENSOR = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+def stamp_s(s):
+    return s.sec + s.nanosec * 1e-9
+
+
+def run_once(domain, config, extra, seconds, publish_poses):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    log = open(f"/tmp/slosh_measure_{domain}.log", "w")
+    proc = subprocess.Popen([str(BINARY), "--ros-args", "--params-file", str(config), *extra],
+                            stdout=log, stderr=subprocess.STDOUT, env=env)
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node("slosh_measure", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    heights, diags, sent = [], [], []
+    node.create_subscription(InterfaceHeights, "/interface_heights", lambda m: heights.append((m, time.monotonic())), RELIABLE)
+    node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: diags.append((m, time.monotonic())), RELIABLE)
+    pub = node.create_publisher(PoseStamped, "/platform/pose", SENSOR)
+    t_start = time.monotonic()
+    next_pub = t_start
+    try:
+        while time.monotonic() - t_start < seconds:
+            now = time.monotonic()
+            if publish_poses and now >= next_pub:
+                p = PoseStamped()
+                p.header.stamp = node.get_clock().now().to_msg()
+                p.pose.orientation.w = 1.0
+                pub.publish(p)
+                sent.append((stamp_s(p.header.stamp), time.monotonic()))
+                next_pub = now + 0.01
+            ex.spin_once(timeout_sec=0.002)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=10)
+        ex.shutdown()
+        node.destroy_node()
+        ctx.try_shutdown()
+    out = {}
+    solver = [(m, t) for m, t in diags if t - t_start > 3.0]
+    vals = lambda key: [float(kv.value) for m, _ in solver for s in m.status if s.name.endswith("solver")
+                        for kv in s.values if kv.key == key and kv.value.lower() != "nan"]
+    if vals("real_time_factor"):
+        out["rtf"] = statistics.median(vals("real_time_factor"))
+        out["step_ms"] = statistics.median(vals("step_time_mean_ms"))
+        out["lag_s"] = max(vals("lag_s"))
+        out["resets"] = sum(vals("divergence_resets"))
+    if publish_poses and heights:
+        st = [s for s, _ in sent]
+        lat = []
+        for m, rx in heights:
+            i = bisect.bisect_left(st, stamp_s(m.header.stamp) - 1e-6)
+            if i < len(sent):
+                lat.append(rx - sent[i][1])
+        if lat:
+            out["latency_ms_median"] = 1e3 * statistics.median(lat)
+            out["latency_ms_p90"] = 1e3 * sorted(lat)[int(0.9 * len(lat))]
+            out["n"] = len(lat)
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--seconds", type=float, default=15.0)
+    a = ap.parse_args()
+    domain = 60
+    print("load average:", os.getloadavg())
+    for label, cfg, extra, poses in [
+        ("rtf molin_roll dx 0.02 prescribed", ROOT / "config/molin_roll.yaml", ["-p", "input.source:=prescribed"], False),
+        ("latency node_test_tilt (300 particles) pose input", ROOT / "config/node_test_tilt.yaml", [], True),
+        ("latency molin_roll dx 0.02 pose input", ROOT / "config/molin_roll.yaml", ["-p", "input.source:=pose_twist"], True),
+    ]:
+        res = []
+        for _ in range(a.runs):
+            res.append(run_once(domain, cfg, extra, a.seconds, poses))
+            domain += 1
+            print(label, res[-1], flush=True)
+        for key in sorted({k for r in res for k in r}):
+            xs = [r[key] for r in res if key in r]
+            print(f"  {label}: median {key} = {statistics.median(xs):.4g} over {len(xs)} runs")
+    print("load average:", os.getloadavg())
+
+
+if __name__ == "__main__":
+    sys.exit(main())
