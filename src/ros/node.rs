@@ -798,13 +798,15 @@ struct Window {
     clamped_inputs: usize,
     resets: usize,
     divergences: usize,
-    reasons: Vec<(String, usize)>,
+    /// (shape, first text, count)
+    reasons: Vec<(String, String, usize)>,
 }
 
 impl Window {
     fn reason(&mut self, r: &str) {
-        // reasons differ in their stamps; group by the text before the first ':' after "t="
-        let key = match r.split_once(": ") {
+        // "pose at t=12.3: ..." -> "pose: ..."; reasons that differ only in numbers share an
+        // entry (the first text is shown), so one noisy reason cannot crowd out the others
+        let text = match r.split_once(": ") {
             Some((head, tail))
                 if head.starts_with("pose at") || head.starts_with("twist at") || head.starts_with("imu at") =>
             {
@@ -812,10 +814,11 @@ impl Window {
             }
             _ => r.to_string(),
         };
-        if let Some(e) = self.reasons.iter_mut().find(|(k, _)| *k == key) {
-            e.1 += 1;
-        } else if self.reasons.len() < 8 {
-            self.reasons.push((key, 1));
+        let shape: String = text.chars().filter(|c| !c.is_ascii_digit() && *c != '.').collect();
+        if let Some(e) = self.reasons.iter_mut().find(|(k, _, _)| *k == shape) {
+            e.2 += 1;
+        } else if self.reasons.len() < 16 {
+            self.reasons.push((shape, text, 1));
         }
     }
 }
@@ -1239,7 +1242,7 @@ impl SolverLoop {
             Drive::Platform(_) => idle.is_none_or(|s| s > self.np.input.timeout),
             Drive::Prescribed(_) => self.np.use_sim_time && idle.is_none_or(|s| s > self.np.input.timeout),
         };
-        let mut reasons: Vec<String> = w.reasons.iter().map(|(r, c)| format!("{r} (x{c})")).collect();
+        let mut reasons: Vec<String> = w.reasons.iter().map(|(_, r, c)| format!("{r} (x{c})")).collect();
         if stale {
             reasons.insert(
                 0,
