@@ -297,7 +297,7 @@ def test_bad_samples_keep_node_alive_with_warnings(rclpy_context, node_process):
     try:
         assert peer.spin_until(lambda: peer.heights, 30, good), node_log(proc)
         assert peer.spin_until(lambda: state["k"] >= 120, 60, bad, period_s=0.02)
-        state["offset_ns"] = -5_000_000_000  # the bag restarts 5 s back
+        state["offset_ns"] = -60_000_000_000  # the bag restarts 60 s back
         n_diag = len(peer.diags)
         assert peer.spin_until(lambda: len(peer.diags) >= n_diag + 3, 30, good, period_s=0.02)
         assert proc.poll() is None, node_log(proc)
