@@ -370,3 +370,40 @@ def test_odometry_and_imu_input(rclpy_context, node_process):
         assert proc.poll() is None
     finally:
         peer.close()
+
+
+def test_sim_time_from_clock_drives_prescribed_motion(rclpy_context, node_process):
+    """use_sim_time with the prescribed motion: /clock (rosgraph_msgs/Clock) is the time base. The
+    solver never runs past the newest clock (every heights stamp ≤ the newest clock sent) and outputs come every 1/run.output_rate s of that time (to 1 µs); when /clock
+    stops, the outputs stop too."""
+    from rosgraph_msgs.msg import Clock
+
+    proc = node_process("-p", "input.source:=prescribed", "-p", "use_sim_time:=true")
+    peer = Peer(rclpy_context, "clock_peer")
+    clock_pub = peer.node.create_publisher(Clock, "/clock", RELIABLE)
+    t_sim = {"ns": 1_000 * 1_000_000_000, "sent": []}
+
+    def tick():
+        m = Clock()
+        m.clock.sec, m.clock.nanosec = divmod(t_sim["ns"], 1_000_000_000)
+        clock_pub.publish(m)
+        t_sim["sent"].append(t_sim["ns"] * 1e-9)
+        t_sim["ns"] += 10_000_000  # 10 ms of simulated time per tick
+
+    try:
+        assert peer.spin_until(lambda: len(peer.heights) >= 20, 60, tick, period_s=0.01), node_log(proc)
+        newest = t_sim["sent"][-1]
+        stamps = [stamp_s(m.header.stamp) for m in peer.heights]
+        assert stamps[0] >= 1000.0 - 1e-9 and all(s <= newest + 1e-9 for s in stamps), (stamps[0], stamps[-1], newest)
+        gaps = [b - a for a, b in zip(stamps, stamps[1:])]
+        assert all(abs(g - 0.02) < 1e-6 for g in gaps), gaps
+        # clock stops: the solver holds at the last clock, so no output beyond it
+        last_clock = t_sim["sent"][-1]
+        peer.spin_until(lambda: False, 1.0)
+        assert all(stamp_s(m.header.stamp) <= last_clock + 1e-9 for m in peer.heights)
+        n = len(peer.heights)
+        peer.spin_until(lambda: False, 1.0)
+        assert len(peer.heights) == n
+        assert proc.poll() is None
+    finally:
+        peer.close()
