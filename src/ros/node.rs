@@ -59,10 +59,14 @@ pub mod topics {
     pub const TF_STATIC: &str = "/tf_static";
 }
 
+/// Makes the tap once the configuration is known: (solver configuration, node settings,
+/// resolved parameter file text). The recorder opens its bag here.
+pub type TapFactory = Box<dyn FnOnce(&Config, &NodeParams, &str) -> Result<Arc<dyn Tap>, String>>;
+
 /// Entry point of the binary; returns the process exit code.
-pub fn main_with_tap(tap: Arc<dyn Tap>) -> i32 {
+pub fn main_with_tap(make_tap: TapFactory) -> i32 {
     let argv: Vec<String> = std::env::args().skip(1).collect();
-    match run(argv, tap) {
+    match run(argv, make_tap) {
         Ok(()) => 0,
         Err(e) => {
             eprintln!("slosh_node: {e}");
@@ -153,7 +157,7 @@ pub fn dds_environment() -> Result<(u16, bool), String> {
 }
 
 /// Runs the node until SIGINT/SIGTERM.
-pub fn run(argv: Vec<String>, tap: Arc<dyn Tap>) -> Result<(), String> {
+pub fn run(argv: Vec<String>, make_tap: TapFactory) -> Result<(), String> {
     let args = RosArgs::parse(argv, "slosh_node")?;
     if args.other.iter().any(|a| a == "-h" || a == "--help") {
         println!("{USAGE}");
@@ -177,6 +181,7 @@ pub fn run(argv: Vec<String>, tap: Arc<dyn Tap>) -> Result<(), String> {
     let (cfg, np) = params.resolve()?;
     // build the case first: a bad configuration fails before any DDS traffic
     Case::new(&cfg)?;
+    let tap = make_tap(&cfg, &np, &params.to_yaml(&node_name))?;
     let (domain, localhost) = dds_environment()?;
     let mut dpb = rustdds::DomainParticipantBuilder::new(domain);
     if localhost {

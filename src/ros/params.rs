@@ -469,6 +469,20 @@ impl ParamSet {
         Ok((next, cfg, np))
     }
 
+    /// Every current value as a ROS 2 parameter file for `node_name` (what the node resolved;
+    /// the recorder stores it with the run).
+    pub fn to_yaml(&self, node_name: &str) -> String {
+        let mut all = nest(&self.values, false);
+        if let (Value::Mapping(a), Value::Mapping(b)) = (&mut all, nest(&self.values, true)) {
+            a.extend(b);
+        }
+        let mut inner = Mapping::new();
+        inner.insert("ros__parameters".into(), all);
+        let mut doc = Mapping::new();
+        doc.insert(node_name.into(), Value::Mapping(inner));
+        serde_yaml_ng::to_string(&Value::Mapping(doc)).unwrap_or_default()
+    }
+
     /// Names listed by `list_parameters` (rclcpp semantics for prefixes and depth).
     pub fn list(&self, prefixes: &[String], depth: u64) -> (Vec<String>, Vec<String>) {
         let within = |s: &str| depth == 0 || (s.matches('.').count() as u64) < depth;
@@ -531,6 +545,14 @@ mod tests {
         let (c, n) = p.resolve().unwrap();
         assert_eq!(c, Config::default());
         assert_eq!(n, NodeParams::default());
+        // the resolved file reads back to the same values
+        let dir = tempfile::tempdir().unwrap();
+        let f = dir.path().join("r.yaml");
+        std::fs::write(&f, p.to_yaml("slosh_node")).unwrap();
+        let mut q = ParamSet::declare();
+        q.values.clear();
+        q.apply_file(&f, "slosh_node").unwrap();
+        assert_eq!(q.values, p.values);
     }
 
     #[test]
