@@ -407,3 +407,41 @@ def test_sim_time_from_clock_drives_prescribed_motion(rclpy_context, node_proces
         assert proc.poll() is None
     finally:
         peer.close()
+
+
+def test_readme_main_command_molin_roll(rclpy_context, ros_domain_id, tmp_path):
+    """The README's main command (Molin roll, prescribed motion): an rclpy subscriber sees heights
+    with the three Molin interfaces and their rest levels (sums of the configured thicknesses,
+    1e-9 m), loads, diagnostics naming the particle count (1728 at dx 0.02) and a particle cloud of
+    1728 points inside the tank with phases 0..2."""
+    import struct
+
+    from sensor_msgs.msg import PointCloud2
+
+    log = open(tmp_path / "node.log", "w")
+    proc = subprocess.Popen([str(BINARY), "--ros-args", "--params-file", str(ROOT / "config/molin_roll.yaml"),
+                             "-p", "input.source:=prescribed"], stdout=log, stderr=subprocess.STDOUT)
+    proc.log_path = tmp_path / "node.log"
+    peer = Peer(rclpy_context, "readme_peer")
+    clouds = []
+    peer.node.create_subscription(PointCloud2, "/particles", clouds.append, RELIABLE)
+    try:
+        assert peer.spin_until(lambda: peer.heights and peer.loads and peer.diags and clouds, 60), node_log(proc)
+        pr = peer.heights[-1].probes[0]
+        assert pr.name == "left" and pr.x == 0.02
+        assert list(pr.interfaces) == ["free_surface", "cyclohexane/water", "water/dichloromethane"]
+        for got, want in zip(pr.rest_level, [0.639, 0.306, 0.157]):
+            assert abs(got - want) < 1e-9
+        solver = [s for d in peer.diags for s in d.status if s.name == "slosh_node: solver"]
+        assert solver and dict((kv.key, kv.value) for kv in solver[-1].values)["particles"] == "1728"
+        c = clouds[-1]
+        assert (c.width, c.height, c.point_step) == (1728, 1, 20)
+        assert [f.name for f in c.fields] == ["x", "y", "z", "phase", "pressure"]
+        pts = list(struct.iter_unpack("<5f", bytes(c.data)))
+        assert all(0.0 <= x <= 1.08 and y == 0.0 and 0.0 <= z <= 0.9 for x, y, z, _, _ in pts)
+        assert sorted({int(ph) for _, _, _, ph, _ in pts}) == [0, 1, 2]
+        assert all(math.isfinite(w.wrench.force.z) for w in peer.loads)
+    finally:
+        peer.close()
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=5) == 0
