@@ -913,7 +913,11 @@ impl SolverLoop {
                 c.solver.t = t_solver;
                 self.meter = Some(LoadMeter::new(&c.solver));
                 self.case = Some(c);
-                self.next_out = t_solver + 1.0 / self.cfg.run.output_rate;
+                // a reset on the same time line (divergence) keeps the output grid
+                let out_dt = 1.0 / self.cfg.run.output_rate;
+                if !(self.next_out > t_solver && self.next_out <= t_solver + out_dt + 1e-9) {
+                    self.next_out = t_solver + out_dt;
+                }
                 self.next_cloud = t_solver;
             }
             Err(e) => error!("cannot build the case: {e}"),
