@@ -9,6 +9,9 @@ pub mod config;
 pub mod modes;
 pub mod motion;
 pub mod mps;
+pub mod msgs;
 pub mod probe;
 pub mod record;
+#[cfg(feature = "ros")]
+pub mod ros;
 pub mod run;
