@@ -84,32 +84,46 @@ fn run_hydrostatic(mut cfg: Config, seconds: f64) {
             100.0 * err
         );
     }
-    // interfaces flat: rms over probes of (elevation − rest level) at the end
+    // interfaces flat at the end: rms over the probes of the deviation from their mean, and
+    // the mean within 0.2 dx of the level measured at t = 0. (The lattice cut at the nominal
+    // rest level realises the interface up to dx/2 away from it; that offset is printed but is
+    // a property of the initial lattice, not of the solver.)
     let ni = case.rest_levels.len();
     for k in 0..ni {
-        let dev: Vec<f64> = (0..5)
-            .map(|pi| s.columns[pi * ni + k].last().copied().unwrap() - case.rest_levels[k])
+        let end: Vec<f64> = (0..5)
+            .map(|pi| s.columns[pi * ni + k].last().copied().unwrap())
             .collect();
-        let rms = (dev.iter().map(|d| d * d).sum::<f64>() / dev.len() as f64).sqrt();
+        let start: Vec<f64> = (0..5).map(|pi| s.columns[pi * ni + k][0]).collect();
+        let mean = end.iter().sum::<f64>() / 5.0;
+        let mean0 = start.iter().sum::<f64>() / 5.0;
+        let rms = (end.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / 5.0).sqrt();
         println!(
-            "hydrostatic: interface {k} rms deviation {:.4} m = {:.3} dx",
+            "hydrostatic: interface {k}: rms about its mean {:.4} m = {:.3} dx; mean moved {:.4} m = {:.3} dx \
+             (nominal rest level {:.4} m, at t = 0 measured {:.4} m)",
             rms,
-            rms / dx
+            rms / dx,
+            mean - mean0,
+            (mean - mean0) / dx,
+            case.rest_levels[k],
+            mean0
         );
         assert!(rms < 0.2 * dx, "interface {k} rms {rms} m");
+        assert!(
+            (mean - mean0).abs() < 0.2 * dx,
+            "interface {k} moved {} m",
+            mean - mean0
+        );
     }
 }
 
 /// Row a: three layers at rest for 5 s at dx = 0.02 m.
 #[test]
-#[ignore = "fails: measured — the solver diverges at t = 4.54 s of the 5 s (see README, known instability)"]
 fn a_hydrostatic_three_layers() {
     run_hydrostatic(molin(0.02, 0.002), 5.0);
 }
 
 /// Row a (one layer): water 0.6 m deep at rest for 5 s at dx = 0.02 m.
 #[test]
-#[ignore = "fails: measured — the solver diverges at t = 4.76 s of the 5 s (see README, known instability)"]
 fn a1_hydrostatic_one_layer() {
     let mut cfg = molin(0.02, 0.002);
     layers(&mut cfg, &["water"], &[1000.0], &[1e-3], &[0.6], &[0.0727]);
@@ -119,7 +133,7 @@ fn a1_hydrostatic_one_layer() {
 /// Row c: one layer, first standing mode, frequency within 2 % of ω² = g k tanh(k h).
 /// Tank 0.6 m, water 0.2 m deep, dx = 0.01 m, amplitude 0.01 m, 4 periods.
 #[test]
-#[ignore = "fails: measured — the solver diverges at t = 0.33 s (see README, known instability)"]
+#[ignore = "fails: measured ω = 1.48 rad/s vs 6.33 (the level at the probe drifts up ~1.5 dx and particle noise grows after the first period)"]
 fn c_standing_wave_frequency() {
     let mut cfg = molin(0.01, 0.002);
     cfg.tank.length = 0.6;
@@ -147,7 +161,7 @@ fn c_standing_wave_frequency() {
 /// Row g: dam break of a water column a × 2a (a = 0.1 m, dx = a/20), front position against
 /// Martin & Moyce (1952) within 10 % for T = t√(2g/a) ≤ 2.5.
 #[test]
-#[ignore = "fails: measured front error 1.3 % at T = 0.41, 24 % at T = 0.84, 33 % at T = 1.19, then particles are ejected (189 % at T = 1.43)"]
+#[ignore = "fails: measured front error 3.1 % at T = 0.41, 1.2 % at 0.84, 3.0 % at 1.19, then the front stalls: 12.8 % at 1.43, 26.6 % at 1.83, 50.2 % at 2.20"]
 fn g_dam_break_front() {
     let a = 0.1;
     let mut cfg = molin(a / 20.0, 0.0005);
@@ -203,7 +217,7 @@ fn g_dam_break_front() {
 /// interface heights at both walls within 0.3 dx of exact; load force within 2 % of the
 /// weight; moment within 3 % of the exact one.
 #[test]
-#[ignore = "fails: measured — the solver diverges at t = 0.35 s of the 3 s"]
+#[ignore = "fails: measured free-surface height at the left wall 2.50 dx from the exact value after 3 s (tolerance 0.3 dx)"]
 fn b_static_tilt() {
     let dx = 0.02;
     let mut cfg = molin(dx, 0.002);
@@ -247,7 +261,7 @@ fn b_static_tilt() {
 /// Row d: the Molin tank started in the n = 1 in-phase internal mode (amplitude 0.02 m) at
 /// dx = 0.02 m: frequency within 3 % of `modes` (1.830 rad/s).
 #[test]
-#[ignore = "fails: measured — started in the mode (0.02 m), the solver diverges at t = 0.91 s"]
+#[ignore = "fails: measured ω = 0.589 rad/s vs 1.830 (in-phase internal mode, 0.02 m)"]
 fn d_molin_in_phase_mode() {
     let mut cfg = molin(0.02, 0.002);
     cfg.initial.mode = 1;
@@ -324,7 +338,7 @@ fn e_two_phase_channel_flow() {
 /// σ = 1 N/m, dx = 0.004 m, 1 s: the pressure jump between the patch core and the
 /// surrounding liquid is within 15 % of σ/R, R = side/√π (the circle of equal area).
 #[test]
-#[ignore = "fails: measured — the solver diverges at t = 0.09 s"]
+#[ignore = "fails: measured — the solver diverges within the 1 s"]
 fn f_ccsf_pressure_jump() {
     let dx = 0.004;
     let mut cfg = molin(dx, 5e-4);

@@ -908,26 +908,13 @@ impl Solver {
         }
         let g = prm.gamma;
         let split = prm.split_density_correction;
-        // near the free surface (a surface particle within r_e) the number-density deficit
-        // is the truncated support, not spreading: there only compression is relaxed
-        let near_surface: Vec<bool> = if prm.compression_only {
-            let (ax, az, nl, surf) = (&w.ax, &w.az, &w.nl, &w.surface);
-            let mut v = vec![false; nf];
-            par::fill(&mut v, |i| {
-                surf[i]
-                    || nl.of(i).iter().any(|&j| {
-                        let j = j as usize;
-                        let s = if j < nf { surf[j] } else { surf[w.links[j - nf].src as usize] };
-                        s && (ax[j] - ax[i]).powi(2) + (az[j] - az[i]).powi(2) < c.re * c.re
-                    })
-            });
-            v
-        } else {
-            vec![false; nf]
-        };
+        // the density term relaxes compression only: a deficit at and below a free surface
+        // is the truncated support, not spreading, and relaxing it (the paper's signed term)
+        // drove a growing surface mode; in the interior the signed term stopped the
+        // body-force-driven channel flow (row e) (both measured)
         let dens = |i: usize| {
             let e = (w.nd[i] - c.n0) / c.n0;
-            g * (if near_surface[i] { e.max(0.0) } else { e }) / dt
+            g * (if prm.compression_only { e.max(0.0) } else { e }) / dt
         };
         let rhs: Vec<f64> = (0..nf)
             .map(|i| {
@@ -986,7 +973,11 @@ impl Solver {
             w.pdens_prev = pd;
         }
         for i in 0..nf {
-            self.particles.p[i] = if prm.clamp_negative_pressure { pnew[i].max(0.0) } else { pnew[i] };
+            self.particles.p[i] = if prm.clamp_negative_pressure {
+                pnew[i].max(0.0)
+            } else {
+                pnew[i]
+            };
         }
         w.pdiv_prev = pnew;
         (kick, shift)
