@@ -133,10 +133,9 @@ def quat_about_y(theta):
 
 @pytest.mark.xfail(
     strict=False,
-    reason="solver unstable (src/mps is being reworked): at dx 0.02 this static tilt develops spurious "
-    "currents at once (a particle passes 0.3 m/s by t = 0.07 s, 2 m/s by t = 0.30 s) and the node "
-    "resets it to rest every 0.30 s; measured 2026-12-13 over 1 s of outputs: max height error 0.345 dx (left) / "
-    "0.291 dx (right) against 0.3 dx, load errors Fx 3.5 %, Fz 4.1 % of the weight, My 5.5 % of the moment against 3 %",
+    reason="solver misses the static tilt (same as validation row b): measured 2026-12-13 with the exact "
+    "projection over 1 s of outputs: max height error 0.331 dx (left) / 0.528 dx (right) against 0.3 dx; load "
+    "errors Fx 1.3 %, Fz 0.9 % of the weight, My 3.6 % of the moment against 3 %",
 )
 def test_constant_tilted_pose_gives_static_tilt(rclpy_context, node_process):
     """(i) A constant pose tilted 4° about the section normal: heights within 0.3 dx of the exact
