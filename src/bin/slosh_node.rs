@@ -2,9 +2,16 @@
 //! shared machines so DDS stays on loopback.
 
 fn main() {
-    // the recorder (SPEC §7) plugs in here: open it from the resolved configuration, return it as the tap
-    let code = slosh::ros::node::main_with_tap(Box::new(|_cfg, _node, _resolved_yaml| {
-        Ok(std::sync::Arc::new(slosh::ros::NoTap))
+    // the recorder (SPEC §7): opened from the resolved configuration's `record:` section, it
+    // sees every subscribed and published message through the tap
+    let code = slosh::ros::node::main_with_tap(Box::new(|cfg, _node, resolved_yaml| {
+        if !cfg.record.enabled {
+            tracing::info!("recording off (record.enabled: false)");
+            return Ok(std::sync::Arc::new(slosh::ros::NoTap));
+        }
+        let tap = slosh::ros::record_tap::RecordTap::open(&cfg.record, resolved_yaml)
+            .map_err(|e| format!("recording: {e}"))?;
+        Ok(std::sync::Arc::new(tap))
     }));
     // exit without tearing DDS down: peers see the participant go through its lease
     std::process::exit(code);

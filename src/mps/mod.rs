@@ -917,7 +917,11 @@ impl Solver {
                 surf[i]
                     || nl.of(i).iter().any(|&j| {
                         let j = j as usize;
-                        let s = if j < nf { surf[j] } else { surf[w.links[j - nf].src as usize] };
+                        let s = if j < nf {
+                            surf[j]
+                        } else {
+                            surf[w.links[j - nf].src as usize]
+                        };
                         s && (ax[j] - ax[i]).powi(2) + (az[j] - az[i]).powi(2) < c.re * c.re
                     })
             });
@@ -986,7 +990,11 @@ impl Solver {
             w.pdens_prev = pd;
         }
         for i in 0..nf {
-            self.particles.p[i] = if prm.clamp_negative_pressure { pnew[i].max(0.0) } else { pnew[i] };
+            self.particles.p[i] = if prm.clamp_negative_pressure {
+                pnew[i].max(0.0)
+            } else {
+                pnew[i]
+            };
         }
         w.pdiv_prev = pnew;
         (kick, shift)

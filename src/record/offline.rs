@@ -2,13 +2,12 @@
 //! slosh_msgs/msg/InterfaceHeights and loads as geometry_msgs/msg/WrenchStamped, stamped with
 //! simulation time (log time = publish time = header stamp), as the node would publish them.
 //!
-//! The message structs here are minimal private copies for this purpose; the node's
-//! `crate::msgs` is the shared set and will replace them.
+//! The messages are the node's own structs (`crate::msgs`), so both record the same bytes.
 
 use super::{cdr, ChannelHandle, Qos, RecordConfig, RecordError, RecordHandle, RecordSummary, Recorder};
 use crate::case::Case;
+use crate::msgs::{Header, InterfaceHeights, ProbeHeights, Time, Vector3, Wrench, WrenchStamped};
 use crate::run::Series;
-use serde::Serialize;
 
 /// Topic of the interface heights.
 pub const HEIGHTS_TOPIC: &str = "/slosh/interface_heights";
@@ -16,47 +15,6 @@ pub const HEIGHTS_TOPIC: &str = "/slosh/interface_heights";
 pub const LOADS_TOPIC: &str = "/slosh/loads";
 /// frame_id of both: the tank frame (x along the tank from the left wall, z up from the bottom).
 pub const TANK_FRAME: &str = "tank";
-
-#[derive(Serialize)]
-struct Time {
-    sec: i32,
-    nanosec: u32,
-}
-#[derive(Serialize)]
-struct Header {
-    stamp: Time,
-    frame_id: String,
-}
-#[derive(Serialize)]
-struct ProbeHeights {
-    name: String,
-    x: f64,
-    interfaces: Vec<String>,
-    elevation: Vec<f64>,
-    found: Vec<bool>,
-    rest_level: Vec<f64>,
-}
-#[derive(Serialize)]
-struct InterfaceHeights {
-    header: Header,
-    probes: Vec<ProbeHeights>,
-}
-#[derive(Serialize)]
-struct Vector3 {
-    x: f64,
-    y: f64,
-    z: f64,
-}
-#[derive(Serialize)]
-struct Wrench {
-    force: Vector3,
-    torque: Vector3,
-}
-#[derive(Serialize)]
-struct WrenchStamped {
-    header: Header,
-    wrench: Wrench,
-}
 
 fn stamp(t: f64) -> (Time, u64) {
     let ns = (t.max(0.0) * 1e9).round() as u64;

@@ -9,6 +9,7 @@
 pub mod args;
 pub mod node;
 pub mod params;
+pub mod record_tap;
 
 use std::collections::VecDeque;
 use std::sync::{Condvar, Mutex};
@@ -18,8 +19,8 @@ use std::time::Duration;
 /// default does nothing; [`node::run`] takes one as a trait object.
 pub trait Tap: Send + Sync {
     /// Called once per topic before any message: topic (absolute), ROS type name
-    /// ("geometry_msgs/msg/PoseStamped"), offered QoS as a short description.
-    fn declare(&self, _topic: &str, _ros_type: &str, _qos: &str) {}
+    /// ("geometry_msgs/msg/PoseStamped"), the QoS profile of the node's endpoint.
+    fn declare(&self, _topic: &str, _ros_type: &str, _qos: &crate::record::Qos) {}
     /// false: skip serialising messages for [`Tap::tap`].
     fn enabled(&self) -> bool {
         false
@@ -30,6 +31,19 @@ pub trait Tap: Send + Sync {
     fn tap(&self, _topic: &str, _ros_type: &str, _cdr: &[u8], _log_time_ns: i64, _publish_time_ns: i64) {}
     /// Clean shutdown: the last call, where a recorder finalises its file.
     fn finish(&self) {}
+    /// For the diagnostics (called about once a second): key/values, and a warning when
+    /// something went wrong since the last call (e.g. messages dropped, a write error).
+    /// `None`: the tap has nothing to report (no diagnostic status is published for it).
+    fn status(&self) -> Option<TapStatus> {
+        None
+    }
+}
+
+/// What a [`Tap`] reports in the diagnostics.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TapStatus {
+    pub values: Vec<(String, String)>,
+    pub warning: Option<String>,
 }
 
 /// The no-op tap.

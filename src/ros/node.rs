@@ -63,15 +63,31 @@ pub mod topics {
 /// resolved parameter file text). The recorder opens its bag here.
 pub type TapFactory = Box<dyn FnOnce(&Config, &NodeParams, &str) -> Result<Arc<dyn Tap>, String>>;
 
+/// Why the node stopped with an error, and the exit code: 2 for a configuration or recording
+/// problem found at start (nothing was published), 1 otherwise.
+#[derive(Debug)]
+pub struct Exit {
+    pub code: i32,
+    pub msg: String,
+}
+impl From<String> for Exit {
+    fn from(msg: String) -> Self {
+        Exit { code: 1, msg }
+    }
+}
+fn config_error(msg: String) -> Exit {
+    Exit { code: 2, msg }
+}
+
 /// Entry point of the binary; returns the process exit code.
 pub fn main_with_tap(make_tap: TapFactory) -> i32 {
     let argv: Vec<String> = std::env::args().skip(1).collect();
     match run(argv, make_tap) {
         Ok(()) => 0,
-        Err(e) => {
-            eprintln!("slosh_node: {e}");
-            error!("{e}");
-            1
+        Err(Exit { code, msg }) => {
+            eprintln!("slosh_node: {msg}");
+            error!("{msg}");
+            code
         }
     }
 }
@@ -87,6 +103,30 @@ fn reliable_qos(depth: usize) -> QosProfile {
         .reliability(Reliability::Reliable {
             when_full: WhenFull::Wait(Duration::from_millis(20)),
         })
+}
+
+/// The QoS profile as the recorder stores it (`offered_qos_profiles`). For subscribed topics
+/// this is the node's own subscription profile (the publishers' offers are not looked up).
+pub fn record_qos(q: &QosProfile) -> crate::record::Qos {
+    use crate::record as r;
+    let ns = |d: Option<Duration>| d.map(|d| d.as_nanos().min(u64::MAX as u128) as u64);
+    r::Qos {
+        reliability: match q.reliability {
+            Reliability::BestEffort => r::Reliability::BestEffort,
+            Reliability::Reliable { .. } => r::Reliability::Reliable,
+        },
+        durability: match q.durability {
+            Durability::Volatile => r::Durability::Volatile,
+            Durability::TransientLocal => r::Durability::TransientLocal,
+        },
+        history: match q.history {
+            History::KeepLast { depth } => r::History::KeepLast(depth.min(u32::MAX as usize) as u32),
+            History::KeepAll => r::History::KeepAll,
+        },
+        deadline_ns: ns(q.deadline),
+        lifespan_ns: ns(q.lifespan),
+        liveliness_lease_ns: ns(q.liveliness_lease),
+    }
 }
 
 fn absolute(name: &str, ns: &str) -> String {
@@ -157,31 +197,34 @@ pub fn dds_environment() -> Result<(u16, bool), String> {
 }
 
 /// Runs the node until SIGINT/SIGTERM.
-pub fn run(argv: Vec<String>, make_tap: TapFactory) -> Result<(), String> {
-    let args = RosArgs::parse(argv, "slosh_node")?;
+pub fn run(argv: Vec<String>, make_tap: TapFactory) -> Result<(), Exit> {
+    let args = RosArgs::parse(argv, "slosh_node").map_err(config_error)?;
     if args.other.iter().any(|a| a == "-h" || a == "--help") {
         println!("{USAGE}");
         return Ok(());
     }
     if let Some(a) = args.other.first() {
-        return Err(format!(
+        return Err(config_error(format!(
             "unexpected argument `{a}` (ROS arguments go after --ros-args)\n{USAGE}"
-        ));
+        )));
     }
     logging(args.log_level.as_deref());
     let node_name = args.node_name.clone().unwrap_or_else(|| "slosh_node".into());
     let ns = args.namespace.clone().unwrap_or_else(|| "/".into());
     let mut params = ParamSet::declare();
     for f in &args.params_files {
-        params.apply_file(f, &node_name)?;
+        params.apply_file(f, &node_name).map_err(config_error)?;
     }
     for (k, v) in &args.params {
-        params.set_initial(k, v).map_err(|e| format!("-p {k}: {e}"))?;
+        params
+            .set_initial(k, v)
+            .map_err(|e| config_error(format!("-p {k}: {e}")))?;
     }
-    let (cfg, np) = params.resolve()?;
+    let (cfg, np) = params.resolve().map_err(config_error)?;
     // build the case first: a bad configuration fails before any DDS traffic
-    Case::new(&cfg)?;
-    let tap = make_tap(&cfg, &np, &params.to_yaml(&node_name))?;
+    Case::new(&cfg).map_err(config_error)?;
+    // the recorder opens its bag here: an unusable path fails before any DDS traffic too
+    let tap = make_tap(&cfg, &np, &params.to_yaml(&node_name)).map_err(config_error)?;
     let (domain, localhost) = dds_environment()?;
     let mut dpb = rustdds::DomainParticipantBuilder::new(domain);
     if localhost {
@@ -216,7 +259,7 @@ pub fn run(argv: Vec<String>, make_tap: TapFactory) -> Result<(), String> {
         let t = node
             .create_topic(&parse_name(name)?, MessageTypeName::new(pkg, ty), &qos)
             .map_err(|e| format!("topic {name}: {e:?}"))?;
-        tap.declare(name, M::TYPE_NAME, &format!("{qos:?}"));
+        tap.declare(name, M::TYPE_NAME, &record_qos(&qos));
         info!("subscribing to {name} ({})", M::TYPE_NAME);
         Ok((
             node.create_subscription(&t, Some(qos))
@@ -234,7 +277,7 @@ pub fn run(argv: Vec<String>, make_tap: TapFactory) -> Result<(), String> {
         let t = node
             .create_topic(&parse_name(name)?, MessageTypeName::new(pkg, ty), &qos)
             .map_err(|e| format!("topic {name}: {e:?}"))?;
-        tap.declare(name, M::TYPE_NAME, &format!("{qos:?}"));
+        tap.declare(name, M::TYPE_NAME, &record_qos(&qos));
         Ok((
             node.create_publisher(&t, Some(qos))
                 .map_err(|e| format!("publisher {name}: {e:?}"))?,
@@ -362,18 +405,19 @@ pub fn run(argv: Vec<String>, make_tap: TapFactory) -> Result<(), String> {
         _ => String::new(),
     };
     let solver = {
-        let (stop, in_ring, out_ring, live, base_ns) = (
+        let (stop, in_ring, out_ring, live, base_ns, tap) = (
             stop.clone(),
             in_ring.clone(),
             out_ring.clone(),
             live.clone(),
             base_ns.clone(),
+            tap.clone(),
         );
         let (cfg, np) = (cfg.clone(), np.clone());
         std::thread::Builder::new()
             .name("solver".into())
             .spawn(move || {
-                SolverLoop::new(cfg, np, input_topic, base_ns).run(&stop, &in_ring, &out_ring, &live);
+                SolverLoop::new(cfg, np, input_topic, base_ns, tap).run(&stop, &in_ring, &out_ring, &live);
             })
             .map_err(|e| e.to_string())?
     };
@@ -395,6 +439,7 @@ pub fn run(argv: Vec<String>, make_tap: TapFactory) -> Result<(), String> {
         let base = *b.get_or_insert(ns_stamp);
         (ns_stamp - base) as f64 * 1e-9
     };
+    let mut pairing = Pairing::default();
     info!("{fqn} running");
     while !term.load(Ordering::Relaxed) {
         let mut busy = false;
@@ -410,31 +455,41 @@ pub fn run(argv: Vec<String>, make_tap: TapFactory) -> Result<(), String> {
                 }));
             }
         }
+        let mut twists = vec![];
         if let Some((s, topic)) = &twist_sub {
             while let Some((m, _)) = take(s, topic) {
                 busy = true;
                 let st = m.header.stamp.to_nanos();
                 tap_msg(&*tap, topic, &m, wall_ns(), st);
-                in_ring.push(In::Sample(Sample::Twist {
-                    t: rel(st),
-                    v: m.twist.linear.arr(),
-                    w: m.twist.angular.arr(),
-                }));
+                twists.push((
+                    st,
+                    Sample::Twist {
+                        t: rel(st),
+                        v: m.twist.linear.arr(),
+                        w: m.twist.angular.arr(),
+                    },
+                ));
             }
         }
+        let mut poses = vec![];
         if let Some((s, topic)) = &pose_sub {
             while let Some((m, _)) = take(s, topic) {
                 busy = true;
                 let st = m.header.stamp.to_nanos();
                 tap_msg(&*tap, topic, &m, wall_ns(), st);
                 let (p, q) = (m.pose.position, m.pose.orientation);
-                in_ring.push(In::Sample(Sample::Pose {
-                    t: rel(st),
-                    p: [p.x, p.y, p.z],
-                    q: [q.x, q.y, q.z, q.w],
-                }));
+                poses.push((
+                    st,
+                    Sample::Pose {
+                        t: rel(st),
+                        p: [p.x, p.y, p.z],
+                        q: [q.x, q.y, q.z, q.w],
+                    },
+                ));
             }
         }
+        pairing.feed(twists, poses, &mut |s| in_ring.push(In::Sample(s)));
+        pairing.tick(&mut |s| in_ring.push(In::Sample(s)));
         if let Some((s, topic)) = &odom_sub {
             while let Some((m, _)) = take(s, topic) {
                 busy = true;
@@ -477,6 +532,78 @@ pub fn run(argv: Vec<String>, make_tap: TapFactory) -> Result<(), String> {
     std::mem::forget(node);
     std::mem::forget(ctx);
     Ok(())
+}
+
+/// Hands poses and twists to the solver so that each pose comes after the twist of its stamp,
+/// whatever their arrival timing (DDS delivers the two topics independently): the two streams
+/// are merged by stamp (each keeps its arrival order, so bad stamps stay visible), and a pose
+/// whose twist has not arrived yet waits for it, for the next pose, or for
+/// [`Pairing::MAX_WAIT`] of wall time. Before any twist has come, only the first
+/// [`Pairing::STARTUP_POSES`] poses wait (so a pose-only source gains no latency after that).
+/// Without it the same bag replayed twice paired some poses
+/// with the previous twist (within `input.twist_tolerance`), and the outputs differed.
+#[derive(Default)]
+struct Pairing {
+    pending: Option<(i64, Sample, Instant)>,
+    last_twist: Option<i64>,
+    poses: usize,
+}
+
+impl Pairing {
+    const MAX_WAIT: Duration = Duration::from_millis(100);
+    const STARTUP_POSES: usize = 10;
+
+    fn feed(&mut self, twists: Vec<(i64, Sample)>, poses: Vec<(i64, Sample)>, out: &mut dyn FnMut(Sample)) {
+        let mut tw = twists.into_iter().peekable();
+        for (st, pose) in poses {
+            while let Some((ts, _)) = tw.peek() {
+                if *ts > st {
+                    break;
+                }
+                let (ts, t) = tw.next().expect("peeked");
+                self.twist(ts, t, out);
+            }
+            // a newer pose releases the waiting one
+            if let Some((_, p, _)) = self.pending.take() {
+                out(p);
+            }
+            self.poses += 1;
+            let wait = match self.last_twist {
+                Some(ts) => ts < st,
+                None => self.poses <= Self::STARTUP_POSES,
+            };
+            if wait {
+                self.pending = Some((st, pose, Instant::now()));
+            } else {
+                out(pose)
+            }
+        }
+        for (ts, t) in tw {
+            self.twist(ts, t, out);
+        }
+    }
+
+    fn twist(&mut self, ts: i64, t: Sample, out: &mut dyn FnMut(Sample)) {
+        out(t);
+        self.last_twist = Some(ts);
+        if self.pending.as_ref().is_some_and(|(ps, _, _)| *ps <= ts) {
+            if let Some((_, p, _)) = self.pending.take() {
+                out(p);
+            }
+        }
+    }
+
+    fn tick(&mut self, out: &mut dyn FnMut(Sample)) {
+        if self
+            .pending
+            .as_ref()
+            .is_some_and(|(_, _, w)| w.elapsed() > Self::MAX_WAIT)
+        {
+            if let Some((_, p, _)) = self.pending.take() {
+                out(p);
+            }
+        }
+    }
 }
 
 /// The shutdown sequence after the threads have stopped: finalise recordings.
@@ -853,10 +980,17 @@ struct SolverLoop {
     total_divergences: usize,
     last_ppe: (usize, f64),
     input_topic: String,
+    tap: Arc<dyn Tap>,
 }
 
 impl SolverLoop {
-    fn new(cfg: Config, np: NodeParams, input_topic: String, base_ns: Arc<Mutex<Option<i64>>>) -> Self {
+    fn new(
+        cfg: Config,
+        np: NodeParams,
+        input_topic: String,
+        base_ns: Arc<Mutex<Option<i64>>>,
+        tap: Arc<dyn Tap>,
+    ) -> Self {
         let drive = if np.input.source == "prescribed" {
             Drive::Prescribed(motion::from_config(&cfg.motion).expect("checked at start"))
         } else {
@@ -879,6 +1013,7 @@ impl SolverLoop {
             total_divergences: 0,
             last_ppe: (0, 0.0),
             input_topic,
+            tap,
             cfg,
             np,
         };
@@ -1306,12 +1441,26 @@ impl SolverLoop {
         } else {
             Time::from_nanos(wall_ns())
         };
+        let mut status = vec![solver, input];
+        if let Some(ts) = self.tap.status() {
+            status.push(DiagnosticStatus {
+                level: if ts.warning.is_some() {
+                    DiagnosticStatus::WARN
+                } else {
+                    DiagnosticStatus::OK
+                },
+                name: "slosh_node: recording".into(),
+                message: ts.warning.unwrap_or_else(|| "recording".into()),
+                hardware_id: "slosh".into(),
+                values: ts.values.into_iter().map(|(k, v)| kv(&k, v)).collect(),
+            });
+        }
         DiagnosticArray {
             header: Header {
                 stamp,
                 frame_id: String::new(),
             },
-            status: vec![solver, input],
+            status,
         }
     }
 }
@@ -1367,5 +1516,75 @@ fn cloud(case: &Case, stamp: Time, frame: &str) -> PointCloud2 {
         row_step: 20 * n as u32,
         data,
         is_dense: true,
+    }
+}
+
+#[cfg(test)]
+mod pairing_tests {
+    use super::*;
+
+    fn pose(t: f64) -> (i64, Sample) {
+        (
+            (t * 1e9) as i64,
+            Sample::Pose {
+                t,
+                p: [0.0; 3],
+                q: [0.0, 0.0, 0.0, 1.0],
+            },
+        )
+    }
+    fn twist(t: f64) -> (i64, Sample) {
+        (
+            (t * 1e9) as i64,
+            Sample::Twist {
+                t,
+                v: [0.0; 3],
+                w: [0.0; 3],
+            },
+        )
+    }
+    fn kinds(v: &[Sample]) -> String {
+        v.iter()
+            .map(|s| match s {
+                Sample::Pose { t, .. } => format!("p{t}"),
+                Sample::Twist { t, .. } => format!("t{t}"),
+                _ => "?".into(),
+            })
+            .collect::<Vec<_>>()
+            .join(" ")
+    }
+
+    #[test]
+    fn a_pose_waits_for_the_twist_of_its_stamp_whatever_the_arrival_order() {
+        // arrival: pose 1 alone, then twist 1, twist 2 and pose 2 together, then pose 3, twist 3
+        let mut a = Pairing::default();
+        let mut out = vec![];
+        a.feed(vec![], vec![pose(1.0)], &mut |s| out.push(s));
+        assert!(out.is_empty());
+        a.feed(vec![twist(1.0), twist(2.0)], vec![pose(2.0)], &mut |s| out.push(s));
+        a.feed(vec![], vec![pose(3.0)], &mut |s| out.push(s));
+        a.feed(vec![twist(3.0)], vec![], &mut |s| out.push(s));
+        assert_eq!(kinds(&out), "t1 p1 t2 p2 t3 p3");
+        // the same samples arriving one by one in stamp order give the same sequence
+        let mut b = Pairing::default();
+        let mut out2 = vec![];
+        for k in 1..=3 {
+            let t = k as f64;
+            b.feed(vec![twist(t)], vec![], &mut |s| out2.push(s));
+            b.feed(vec![], vec![pose(t)], &mut |s| out2.push(s));
+        }
+        assert_eq!(kinds(&out2), kinds(&out));
+    }
+
+    #[test]
+    fn a_stamp_going_back_keeps_its_place() {
+        let mut a = Pairing::default();
+        let mut out = vec![];
+        a.feed(
+            vec![twist(1.0), twist(2.0)],
+            vec![pose(1.0), pose(2.0), pose(1.5)],
+            &mut |s| out.push(s),
+        );
+        assert_eq!(kinds(&out), "t1 p1 t2 p2 p1.5");
     }
 }

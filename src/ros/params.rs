@@ -305,7 +305,7 @@ pub struct ParamSet {
 
 /// Doc comments of the config structs: (`<prefix>.<field>`, text).
 fn config_docs() -> BTreeMap<String, String> {
-    let src = include_str!("../config.rs");
+    let src = concat!(include_str!("../config.rs"), "\n", include_str!("../record/config.rs"));
     let prefixes: BTreeMap<&str, Vec<&str>> = [
         ("TankConfig", vec!["tank"]),
         ("LayersConfig", vec!["layers"]),
@@ -315,6 +315,7 @@ fn config_docs() -> BTreeMap<String, String> {
         ("InitialConfig", vec!["initial"]),
         ("ProbesConfig", vec!["probes"]),
         ("RunConfig", vec!["run"]),
+        ("RecordConfig", vec!["record"]),
     ]
     .into_iter()
     .collect();
@@ -520,6 +521,7 @@ fn resolve(values: &BTreeMap<String, Value>) -> Result<(Config, NodeParams), Str
     let np: NodeParams = serde_path_to_error::deserialize(nest(values, true))
         .map_err(|e| format!("parameter `{}`: {}", e.path(), e.inner()))?;
     np.validate()?;
+    cfg.record.validate().map_err(|e| e.to_string())?;
     Ok((cfg, np))
 }
 

@@ -66,6 +66,7 @@ def node_process(ros_domain_id, tmp_path):
             stdout=log,
             stderr=subprocess.STDOUT,
             env=dict(os.environ),
+            cwd=tmp_path,  # the node records by default, into slosh_<UTC time>/ here
         )
         p.log_path = tmp_path / f"node{len(procs)}.log"
         procs.append(p)
@@ -420,7 +421,8 @@ def test_readme_main_command_molin_roll(rclpy_context, ros_domain_id, tmp_path):
 
     log = open(tmp_path / "node.log", "w")
     proc = subprocess.Popen([str(BINARY), "--ros-args", "--params-file", str(ROOT / "config/molin_roll.yaml"),
-                             "-p", "input.source:=prescribed"], stdout=log, stderr=subprocess.STDOUT)
+                             "-p", "input.source:=prescribed"], stdout=log, stderr=subprocess.STDOUT,
+                            cwd=tmp_path)
     proc.log_path = tmp_path / "node.log"
     peer = Peer(rclpy_context, "readme_peer")
     clouds = []

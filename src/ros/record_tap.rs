@@ -1,0 +1,138 @@
+//! The node's recording (SPEC §7): a [`Tap`] that writes every subscribed and published topic
+//! (selected by `record.include` / `record.exclude`) through a [`RecordHandle`] into a rosbag2
+//! bag directory. Writing never blocks the node: a full queue drops and counts (WARN and the
+//! `slosh_node: recording` diagnostic); a write error (disk full) stops the recording with a
+//! WARN while publishing goes on; [`Tap::finish`] (SIGINT/SIGTERM) writes the summary and the
+//! final metadata.yaml.
+
+use super::{Tap, TapStatus};
+use crate::record::{ChannelHandle, Qos, RecordConfig, RecordError, RecordHandle, Recorder};
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Mutex, RwLock};
+use tracing::{info, warn};
+
+/// The recorder as the node's tap.
+pub struct RecordTap {
+    rec: Mutex<Option<Recorder>>,
+    h: RecordHandle,
+    channels: RwLock<HashMap<String, ChannelHandle>>,
+    dir: PathBuf,
+    /// `dropped()` at the last status call
+    dropped_seen: AtomicU64,
+    error_warned: AtomicBool,
+}
+
+impl RecordTap {
+    /// Opens the bag (an unusable path fails here, before any DDS traffic).
+    pub fn open(cfg: &RecordConfig, resolved_yaml: &str) -> Result<Self, RecordError> {
+        let rec = Recorder::open(cfg, resolved_yaml)?;
+        let dir = rec.dir().to_path_buf();
+        info!(
+            "recording to {} (chunks every {} s at most, queue {} messages)",
+            dir.display(),
+            cfg.chunk_interval,
+            cfg.queue_depth
+        );
+        Ok(Self {
+            h: rec.handle(),
+            rec: Mutex::new(Some(rec)),
+            channels: RwLock::new(HashMap::new()),
+            dir,
+            dropped_seen: AtomicU64::new(0),
+            error_warned: AtomicBool::new(false),
+        })
+    }
+
+    /// The bag directory.
+    pub fn dir(&self) -> &std::path::Path {
+        &self.dir
+    }
+}
+
+impl Tap for RecordTap {
+    fn declare(&self, topic: &str, ros_type: &str, qos: &Qos) {
+        let rec = self.rec.lock().unwrap_or_else(|e| e.into_inner());
+        let Some(rec) = rec.as_ref() else { return };
+        match rec.channel(topic, ros_type, qos) {
+            Ok(Some(ch)) => {
+                self.channels
+                    .write()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .insert(topic.to_string(), ch);
+            }
+            Ok(None) => info!("{topic}: not recorded (record.include / record.exclude)"),
+            Err(e) => warn!("{topic}: cannot record it: {e}"),
+        }
+    }
+
+    fn enabled(&self) -> bool {
+        true
+    }
+
+    fn tap(&self, topic: &str, _ros_type: &str, cdr: &[u8], log_time_ns: i64, publish_time_ns: i64) {
+        let ch = self
+            .channels
+            .read()
+            .unwrap_or_else(|e| e.into_inner())
+            .get(topic)
+            .copied();
+        if let Some(ch) = ch {
+            self.h.write(
+                ch,
+                log_time_ns.max(0) as u64,
+                publish_time_ns.max(0) as u64,
+                cdr.to_vec(),
+            );
+        }
+    }
+
+    fn finish(&self) {
+        let rec = self.rec.lock().unwrap_or_else(|e| e.into_inner()).take();
+        let Some(rec) = rec else { return };
+        match rec.finish() {
+            Ok(s) => {
+                let per_topic: Vec<String> = s.topics.iter().map(|(t, _, n)| format!("{t} {n}")).collect();
+                info!(
+                    "recording finished: {} messages in {} ({}); dropped {}, lost to write errors {}{}",
+                    s.messages,
+                    s.dir.display(),
+                    per_topic.join(", "),
+                    s.dropped,
+                    s.lost_to_errors,
+                    s.error.map(|e| format!("; write error: {e}")).unwrap_or_default()
+                );
+            }
+            Err(e) => warn!("recording to {} could not be finalised: {e}", self.dir.display()),
+        }
+    }
+
+    fn status(&self) -> Option<TapStatus> {
+        let dropped = self.h.dropped();
+        let before = self.dropped_seen.swap(dropped, Ordering::Relaxed);
+        let error = self.h.error();
+        let mut warning = vec![];
+        if dropped > before {
+            let n = dropped - before;
+            warn!("recording: {n} message(s) dropped (queue full, storage too slow); {dropped} in all");
+            warning.push(format!("{n} message(s) dropped: queue full"));
+        }
+        if let Some(e) = &error {
+            if !self.error_warned.swap(true, Ordering::Relaxed) {
+                warn!("recording stopped by a write error, publishing goes on: {e}");
+            }
+            warning.push(format!("recording stopped: {e}"));
+        }
+        Some(TapStatus {
+            values: vec![
+                ("path".into(), self.dir.display().to_string()),
+                ("messages_written".into(), self.h.written().to_string()),
+                ("messages_dropped_total".into(), dropped.to_string()),
+                ("messages_lost_to_errors".into(), self.h.lost_to_errors().to_string()),
+                ("error".into(), error.unwrap_or_default()),
+            ],
+            warning: (!warning.is_empty()).then(|| warning.join("; ")),
+        })
+    }
+}
