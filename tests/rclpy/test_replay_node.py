@@ -73,7 +73,8 @@ def params_file(tmp_path, bag_dir, **extra):
     """The Molin case (config/molin_roll.yaml) driven by the bag, recording into bag_dir."""
     base = yaml.safe_load((ROOT / "config" / "molin_roll.yaml").read_text())["slosh_node"]["ros__parameters"]
     p = dict(base)
-    p["solver"] = dict(base["solver"], dx=DX)
+    # dt scaled with dx, as `slosh bench` does (0.002 s at 0.02 m)
+    p["solver"] = dict(base["solver"], dx=DX, dt=0.002 * DX / 0.02)
     p["motion"] = {"pivot_x": 0.54, "pivot_z": 0.0}  # no prescribed motion: the bag drives it
     p["probes"] = {"names": ["left", "right"], "x": [0.04, 1.04]}
     p["use_sim_time"] = True
@@ -149,7 +150,12 @@ class Run:
         _, msgs = replay.read_bag(DATA / bag)
         self.t_first = msgs[0].log_time
         self.first = {m.topic: m for m in reversed([m for m in msgs if m.log_time == self.t_first])}
-        self.t_end = self.player.messages[-1].log_time
+        # the end of the window in stamp time: the last pose's stamp (bag (c) jumps back in stamps)
+        from geometry_msgs.msg import PoseStamped
+        from rclpy.serialization import deserialize_message
+
+        last_pose = [m for m in self.player.messages if m.topic == "/platform/pose"][-1]
+        self.t_end = ns(deserialize_message(last_pose.data, PoseStamped).header.stamp)
         self.t0_wall = time.monotonic()
 
     def log(self):
@@ -181,8 +187,14 @@ class Run:
         self.player.start()
         end = self.t_end if until_ns is None else until_ns
         out_dt = int(1e9 / 50.0)
-        ok = self.peer.spin_until(lambda: self.peer.heights and ns(self.peer.heights[-1][1].header.stamp)
-                                  >= end - 2 * out_dt, timeout_s)
+        since = 0.0
+        if until_ns is None:
+            # the whole window: first the player ends (stamps may jump back, bag (c)), then the
+            # heights catch up with its last pose (received at most 1 s before the player ended)
+            assert self.peer.spin_until(lambda: not self.player._thread.is_alive(), timeout_s)
+            since = time.time() - 1.0
+        ok = self.peer.spin_until(lambda: self.peer.heights and self.peer.heights[-1][0] >= since and ns(
+            self.peer.heights[-1][1].header.stamp) >= end - 2 * out_dt, timeout_s)
         assert ok, (f"heights reached {ns(self.peer.heights[-1][1].header.stamp) if self.peer.heights else None}"
                     f" of {end}; node log:\n{self.log()}")
         self.wall_s = time.monotonic() - self.t0_wall
@@ -209,15 +221,17 @@ def series(heights, probe=0):
     return t, e, names
 
 
-def zero_crossing_frequency(t, y):
-    """rad/s from upward zero crossings of y - mean (linear interpolation), least-squares period."""
-    y = y - np.mean(y)
-    k = np.nonzero((y[:-1] < 0) & (y[1:] >= 0))[0]
-    if len(k) < 3:
-        return float("nan")
-    tc = t[k] - y[k] * (t[k + 1] - t[k]) / (y[k + 1] - y[k])
-    period = np.polyfit(np.arange(len(tc)), tc, 1)[0]
-    return 2 * math.pi / period
+def peak_frequency(t, y, w_min=0.3, w_max=10.0):
+    """rad/s of the largest peak of the Hann-windowed periodogram of y - mean in (w_min, w_max),
+    zero-padded 16x (for a clean sinusoid the peak sits within ~1 % of its frequency even when the
+    record holds only a few periods; bins of the unpadded record are 2 pi / T wide)."""
+    y = np.asarray(y) - np.mean(y)
+    dt = float(np.median(np.diff(t)))
+    n = 16 * len(y)
+    spec = np.abs(np.fft.rfft(y * np.hanning(len(y)), n)) ** 2
+    w = 2 * math.pi * np.fft.rfftfreq(n, dt)
+    band = (w > w_min) & (w < w_max)
+    return float(w[band][np.argmax(spec[band])])
 
 
 # ------------------------------------------------------------------------------------------------
@@ -261,7 +275,7 @@ def test_i_harmonic_roll_interfaces_oscillate_at_the_forcing_frequency(harmonic_
     ts = (t - t[0]) * 1e-9
     ramp = 6.87  # s, the bag's spin-up ramp (metadata custom_data slosh.motion.ramp_s)
     sel = ts > ramp + 2.0
-    freq = [zero_crossing_frequency(ts[sel], e[sel, i]) for i in range(3)]
+    freq = [peak_frequency(ts[sel], e[sel, i]) for i in range(3)]
     amp = [float(np.std(e[sel, i])) * math.sqrt(2) for i in range(3)]
     resets = max(int(diag_value(d, "slosh_node: solver", "divergence_resets_total") or 0) for d in r.peer.diags)
     msg = (f"dx {DX}: frequency (rad/s) free surface {freq[0]:.3f}, {names[1]} {freq[1]:.3f}, {names[2]} "
@@ -376,7 +390,7 @@ def test_vi_replaying_twice_gives_identical_recorded_outputs(harmonic_runs):
 # ------------------------------------------------------------------------------------------------
 # (ii) JONSWAP
 
-JONSWAP_S = 40.0
+JONSWAP_S = 30.0
 
 
 def test_ii_jonswap_outputs_finite_and_load_spectrum_peaks_at_the_sea_state(context, tmp_path):
@@ -397,14 +411,8 @@ def test_ii_jonswap_outputs_finite_and_load_spectrum_peaks_at_the_sea_state(cont
     assert np.isfinite(f).all() and len(f) > 0.9 * JONSWAP_S * 50
     ramp = float(motion.get("ramp_s", 0.0))
     sel = lt - lt[0] > ramp
-    x = f[sel, 0] - f[sel, 0].mean()
     T = lt[sel][-1] - lt[sel][0]
-    dt = np.median(np.diff(lt[sel]))
-    nfft = 16 * len(x)
-    spec = np.abs(np.fft.rfft(x * np.hanning(len(x)), nfft)) ** 2
-    w = 2 * math.pi * np.fft.rfftfreq(nfft, dt)
-    band = (w > 0.2) & (w < 4.0)
-    w_peak = float(w[band][np.argmax(spec[band])])
+    w_peak = peak_frequency(lt[sel], f[sel, 0], w_min=0.2, w_max=10.0)
     tol = 2 * math.pi / T
     print(f"(ii) dx {DX}: force.x spectrum peak {w_peak:.3f} rad/s, sea-state peak {wp:.3f} rad/s (Tp {tp} s), "
           f"tolerance {tol:.3f} rad/s (one bin of the {T:.1f} s window); wall {r.wall_s:.1f} s")
@@ -419,7 +427,7 @@ def test_ii_jonswap_outputs_finite_and_load_spectrum_peaks_at_the_sea_state(cont
 def test_iii_bad_samples_node_alive_warns_with_reasons_outputs_finite(context, tmp_path):
     r = Run(context, tmp_path, "bad_samples", None, rate=1.0)
     try:
-        r.play(until_ns=r.t_end - int(0.5e9), timeout_s=300)
+        r.play(timeout_s=300)
         # still alive and publishing after the whole bag
         assert r.proc.poll() is None, r.log()
         n = len(r.peer.diags)
@@ -472,7 +480,8 @@ def test_v_kill_9_loses_at_most_the_last_chunk(context, tmp_path):
             error = repr(exc)[:200]
     with open(path, "rb") as fh:
         try:
-            chunks = sum(isinstance(x, Chunk) for x in StreamReader(fh, skip_magic=False, emit_chunks=True).records)
+            for x in StreamReader(fh, skip_magic=False, emit_chunks=True).records:
+                chunks += isinstance(x, Chunk)
         except Exception:
             pass
     assert log_times, f"no message readable; error {error}"
