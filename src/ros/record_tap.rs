@@ -136,3 +136,58 @@ impl Tap for RecordTap {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msgs::{Header, Time, Vector3, Wrench, WrenchStamped};
+
+    #[test]
+    fn records_declared_topics_honours_exclude_and_reports_status() {
+        let dir = std::env::temp_dir().join(format!("slosh_record_tap_{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let cfg = RecordConfig {
+            path: dir.to_string_lossy().into_owned(),
+            exclude: vec!["/particles".into()],
+            ..Default::default()
+        };
+        let tap = RecordTap::open(&cfg, "slosh_node: {ros__parameters: {}}\n").unwrap();
+        tap.declare("/loads", "geometry_msgs/msg/WrenchStamped", &Qos::reliable(10));
+        tap.declare("/particles", "sensor_msgs/msg/PointCloud2", &Qos::reliable(2));
+        assert!(tap.enabled());
+        let m = WrenchStamped {
+            header: Header {
+                stamp: Time { sec: 3, nanosec: 5 },
+                frame_id: "tank".into(),
+            },
+            wrench: Wrench {
+                force: Vector3 {
+                    x: 1.0,
+                    y: 0.0,
+                    z: -2.0,
+                },
+                torque: Vector3::default(),
+            },
+        };
+        for k in 0..5 {
+            tap.tap(
+                "/loads",
+                "geometry_msgs/msg/WrenchStamped",
+                &super::super::cdr_bytes(&m),
+                1_000 + k,
+                3_000_000_005,
+            );
+        }
+        tap.tap("/particles", "sensor_msgs/msg/PointCloud2", &[0, 1, 0, 0], 1, 1);
+        let st = tap.status().unwrap();
+        assert!(st.warning.is_none(), "{st:?}");
+        assert!(st.values.iter().any(|(k, v)| k == "messages_dropped_total" && v == "0"));
+        tap.finish();
+        tap.finish(); // a second call does nothing
+        let meta = std::fs::read_to_string(dir.join("metadata.yaml")).unwrap();
+        assert!(meta.contains("name: /loads"), "{meta}");
+        assert!(!meta.contains("/particles"), "{meta}");
+        assert!(meta.contains("message_count: 5"), "{meta}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
