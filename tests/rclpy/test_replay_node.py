@@ -438,8 +438,10 @@ def test_iii_bad_samples_node_alive_warns_with_reasons_outputs_finite(context, t
     warn = [s.message for d in r.peer.diags for s in d.status
             if s.name == "slosh_node: input" and s.level == DiagnosticStatus.WARN]
     text = " ".join(warn).lower()
-    print("(iii) WARN reasons:", sorted(set(warn))[:20])
-    for reason in ["nan", "quaternion", "gap", "back"]:
+    print("(iii) WARN reasons:", sorted({w for w in warn if not w.startswith("no input")}))
+    # the faults of bag (c) (scripts/make_sea_state_bags.py), each named in a WARN
+    for reason in ["nan or inf", "non-finite", "zero quaternion", "non-unit quaternion", "behind the previous",
+                   "duplicated stamp", "gap of", "jumped back", "clamped"]:
         assert reason in text, (reason, warn)
     _, e, _ = series(r.peer.heights)
     # elevations: finite or NaN where an interface was not found (found = false)
