@@ -540,8 +540,9 @@ pub fn run(argv: Vec<String>, make_tap: TapFactory) -> Result<(), Exit> {
 /// whose twist has not arrived yet waits for it, for the next pose, or for
 /// [`Pairing::MAX_WAIT`] of wall time. Before any twist has come, only the first
 /// [`Pairing::STARTUP_POSES`] poses wait (so a pose-only source gains no latency after that).
-/// Without it the same bag replayed twice paired some poses
-/// with the previous twist (within `input.twist_tolerance`), and the outputs differed.
+/// Why: players (replay.py, `ros2 bag play`) send the pose of a stamp just before its twist, so
+/// without this the I/O loop's timing decided whether a pose met its own twist or the previous
+/// one (also within `input.twist_tolerance` at 50 Hz), and two replays of one bag could differ.
 #[derive(Default)]
 struct Pairing {
     pending: Option<(i64, Sample, Instant)>,
