@@ -8,62 +8,27 @@ fn main() {
     let dur: f64 = a.get(2).map(|s| s.parse().unwrap()).unwrap_or(5.0);
     let mut case = Case::new(&cfg).unwrap();
     let mut next = 0.0;
-    let mut its = 0usize;
-    let mut steps = 0usize;
+    let mut its = 0usize; let mut steps = 0usize;
     while case.solver.t < dur {
         let dt = case.next_dt();
         let kin = case.motion.kinematics(case.solver.t);
         let st = case.solver.step(&kin, dt);
-        its += st.ppe.iterations;
-        steps += 1;
-        if let Ok(td) = std::env::var("DUMP") {
-            let td: f64 = td.parse().unwrap();
-            if (case.solver.t - td).abs() < 0.5 * dt {
-                let p = &case.solver.particles;
-                let mut o = String::from("x,z,u,w,p,s\n");
-                let s = case.solver.surface_flags();
-                for i in 0..p.len() {
-                    o += &format!(
-                        "{},{},{},{},{},{}\n",
-                        p.x[i], p.z[i], p.u[i], p.w[i], p.p[i], s[i] as u8
-                    );
-                }
-                std::fs::write("/tmp/dump.csv", o).unwrap();
-            }
-        }
+        its += st.ppe.iterations; steps += 1;
+        if let Ok(td) = std::env::var("DUMP") { let td: f64 = td.parse().unwrap(); if (case.solver.t - td).abs() < 0.5*dt {
+            let p = &case.solver.particles; let mut o = String::from("x,z,u,w,p,s\n");
+            let s = case.solver.surface_flags();
+            for i in 0..p.len() { o += &format!("{},{},{},{},{},{}\n", p.x[i], p.z[i], p.u[i], p.w[i], p.p[i], s[i] as u8); }
+            std::fs::write("/tmp/dump.csv", o).unwrap(); } }
         if case.solver.t >= next || st.diverged {
             let p = &case.solver.particles;
-            let mut ke = 0.0;
-            let mut vmax = 0.0;
-            let mut imax = 0;
-            for i in 0..p.len() {
-                let v2 = p.u[i] * p.u[i] + p.w[i] * p.w[i];
-                ke += 0.5 * v2;
-                if v2 > vmax {
-                    vmax = v2;
-                    imax = i;
-                }
-            }
+            let mut ke = 0.0; let mut vmax = 0.0; let mut imax = 0;
+            for i in 0..p.len() { let v2 = p.u[i]*p.u[i]+p.w[i]*p.w[i]; ke += 0.5*v2; if v2 > vmax { vmax = v2; imax = i; } }
             let s = case.solver.surface_flags();
-            println!(
-                "t {:6.2} ke/N {:9.3e} vmax {:7.4} at ({:.3},{:.3}) ph {} surf {} nsurf {} it {:.1} coll {}",
-                case.solver.t,
-                ke / p.len() as f64,
-                vmax.sqrt(),
-                p.x[imax],
-                p.z[imax],
-                p.phase[imax],
-                s[imax],
-                st.surface_particles,
-                its as f64 / steps as f64,
-                st.collisions
-            );
-            its = 0;
-            steps = 0;
+            println!("t {:6.2} ke/N {:9.3e} vmax {:7.4} at ({:.3},{:.3}) ph {} surf {} nsurf {} it {:.1} coll {}",
+                case.solver.t, ke / p.len() as f64, vmax.sqrt(), p.x[imax], p.z[imax], p.phase[imax], s[imax], st.surface_particles, its as f64/steps as f64, st.collisions);
+            its = 0; steps = 0;
             next += std::env::var("EVERY").ok().and_then(|s| s.parse().ok()).unwrap_or(0.25);
-            if st.diverged {
-                break;
-            }
+            if st.diverged { break; }
         }
     }
 }

@@ -498,21 +498,10 @@ impl Config {
             return Err(err("solver.projection", &s.projection, "\"exact\" or \"paper\""));
         }
         if !["corrected", "pmin", "symmetric"].contains(&s.gradient.as_str()) {
-            return Err(err(
-                "solver.gradient",
-                &s.gradient,
-                "\"corrected\", \"pmin\" or \"symmetric\"",
-            ));
+            return Err(err("solver.gradient", &s.gradient, "\"corrected\", \"pmin\" or \"symmetric\""));
         }
         in_range("solver.shifting", s.shifting, 0.0, 1.0, false, "")?;
-        in_range(
-            "solver.artificial_viscosity",
-            s.artificial_viscosity,
-            0.0,
-            0.01,
-            false,
-            "m^2/s",
-        )?;
+        in_range("solver.artificial_viscosity", s.artificial_viscosity, 0.0, 0.01, false, "m^2/s")?;
         in_range("solver.ppe_tol", s.ppe_tol, 1e-14, 0.1, false, "")?;
         if s.ppe_max_iter == 0 || s.ppe_max_iter > 100_000 {
             return Err(err("solver.ppe_max_iter", s.ppe_max_iter, "an integer in [1, 100000]"));

@@ -917,11 +917,7 @@ impl Solver {
                 surf[i]
                     || nl.of(i).iter().any(|&j| {
                         let j = j as usize;
-                        let s = if j < nf {
-                            surf[j]
-                        } else {
-                            surf[w.links[j - nf].src as usize]
-                        };
+                        let s = if j < nf { surf[j] } else { surf[w.links[j - nf].src as usize] };
                         s && (ax[j] - ax[i]).powi(2) + (az[j] - az[i]).powi(2) < c.re * c.re
                     })
             });
@@ -990,11 +986,7 @@ impl Solver {
             w.pdens_prev = pd;
         }
         for i in 0..nf {
-            self.particles.p[i] = if prm.clamp_negative_pressure {
-                pnew[i].max(0.0)
-            } else {
-                pnew[i]
-            };
+            self.particles.p[i] = if prm.clamp_negative_pressure { pnew[i].max(0.0) } else { pnew[i] };
         }
         w.pdiv_prev = pnew;
         (kick, shift)

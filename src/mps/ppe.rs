@@ -86,7 +86,10 @@ impl LinearSolver for JacobiCg {
         for v in [&mut self.r, &mut self.z, &mut self.p, &mut self.q, &mut self.inv_d] {
             v.resize(n, 0.0);
         }
-        par::fill(&mut self.inv_d, |i| if diag[i] != 0.0 { 1.0 / diag[i] } else { 1.0 });
+        par::fill(
+            &mut self.inv_d,
+            |i| if diag[i] != 0.0 { 1.0 / diag[i] } else { 1.0 },
+        );
         let bnorm = par::sum(n, |i| b[i] * b[i]).sqrt();
         if bnorm == 0.0 {
             x.iter_mut().for_each(|v| *v = 0.0);

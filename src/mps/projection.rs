@@ -140,13 +140,7 @@ impl Kick {
 fn row(a: &KickInputs, j: usize) -> (Vec<(u32, [f64; 2])>, [f64; 2]) {
     let (ax, az) = (a.ax, a.az);
     let nf = a.nf;
-    let rho_of = |k: usize| {
-        if k < nf {
-            a.rho[k]
-        } else {
-            a.rho[a.links[k - nf].src as usize]
-        }
-    };
+    let rho_of = |k: usize| if k < nf { a.rho[k] } else { a.rho[a.links[k - nf].src as usize] };
     let (mut cxx, mut cxz, mut czz) = (0.0, 0.0, 0.0);
     let mut terms: Vec<(usize, f64, f64)> = Vec::with_capacity(24);
     for &k in a.nl.of(j) {
@@ -159,11 +153,7 @@ fn row(a: &KickInputs, j: usize) -> (Vec<(u32, [f64; 2])>, [f64; 2]) {
             cxx += dx * dx * q;
             cxz += dx * dz * q;
             czz += dz * dz * q;
-            let beta = if a.pair {
-                2.0 / (a.rho[j] + rho_of(k))
-            } else {
-                1.0 / a.rho[j]
-            };
+            let beta = if a.pair { 2.0 / (a.rho[j] + rho_of(k)) } else { 1.0 / a.rho[j] };
             terms.push((k, dx * q * beta, dz * q * beta));
         }
     }
