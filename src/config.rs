@@ -44,6 +44,8 @@ pub struct Config {
     pub initial: InitialConfig,
     pub probes: ProbesConfig,
     pub run: RunConfig,
+    /// Recording of the node's run to a rosbag2 bag (SPEC §7); see `crate::record::RecordConfig`.
+    pub record: crate::record::RecordConfig,
 }
 
 /// The tank section (SPEC §3): x along the tank from the left wall, z up from the bottom.
