@@ -489,7 +489,7 @@ impl Solver {
         par::fill(&mut out, |i| {
             let g = match prm.gradient {
                 Gradient::Corrected => corrected_gradient(i, ax, az, ap, arho, pair, nl, c.re),
-                Gradient::Symmetric => Some(symmetric_gradient(i, ax, az, ap, arho, pair, nl, c.re, c.n0)),
+                Gradient::Symmetric => Some(plain_gradient(i, ax, az, ap, arho, pair, nl, c.re, c.n0, -ap[i])),
                 _ => None,
             };
             // with `pair` the 1/ρ is inside the sum, else divide by ρ_i here
@@ -624,7 +624,12 @@ impl Solver {
 
         // ---- stage 2: pressure at r* ----
         self.rebuild(&xs, &zs);
-        self.gather_velocity(&ustar, &wstar, dt);
+        // the divergence of u* (and so the ghost velocities) only enters the paper's PPE; the
+        // exact projection takes B u* from the fluid velocities
+        let need_div = prm.projection == Projection::Paper;
+        if need_div {
+            self.gather_velocity(&ustar, &wstar, dt);
+        }
         let w = &mut self.w;
         w.nd.resize(nf, 0.0);
         w.surface.resize(nf, false);
@@ -645,7 +650,9 @@ impl Solver {
                         n += wij;
                         fx += dx / r * wij;
                         fz += dz / r * wij;
-                        dv += ((au[j] - au[i]) * dx + (aw[j] - aw[i]) * dz) / r2 * wij;
+                        if need_div {
+                            dv += ((au[j] - au[i]) * dx + (aw[j] - aw[i]) * dz) / r2 * wij;
+                        }
                     }
                 }
                 let fabs = if n > 0.0 {
@@ -1117,24 +1124,13 @@ fn pmin_gradient(
             pmin = pmin.min(ap[j]);
         }
     }
-    let (mut gx, mut gz) = (0.0, 0.0);
-    for &j in nl.of(i) {
-        let j = j as usize;
-        let (dx, dz) = (ax[j] - ax[i], az[j] - az[i]);
-        let r2 = dx * dx + dz * dz;
-        let wij = weight(r2.sqrt(), re);
-        if wij > 0.0 && r2 > 1e-24 {
-            let f = (ap[j] - pmin) / r2 * wij * inv_rho(arho, i, j, pair);
-            gx += f * dx;
-            gz += f * dz;
-        }
-    }
-    [DIM / n0 * gx, DIM / n0 * gz]
+    plain_gradient(i, ax, az, ap, arho, pair, nl, re, n0, pmin)
 }
 
-/// `(d/n⁰) Σ (P_j + P_i) r_ij/r_ij² W` (see [`Gradient::Symmetric`]).
+/// `(d/n⁰) Σ (P_j − p_ref) r_ij/r_ij² W` (times the pair 1/ρ): Eq. 5 with p_ref = P_i,min,
+/// and the symmetric form of [`Gradient::Symmetric`] with p_ref = −P_i.
 #[allow(clippy::too_many_arguments)]
-fn symmetric_gradient(
+fn plain_gradient(
     i: usize,
     ax: &[f64],
     az: &[f64],
@@ -1144,6 +1140,7 @@ fn symmetric_gradient(
     nl: &NeighbourList,
     re: f64,
     n0: f64,
+    p_ref: f64,
 ) -> [f64; 2] {
     let (mut gx, mut gz) = (0.0, 0.0);
     for &j in nl.of(i) {
@@ -1152,7 +1149,7 @@ fn symmetric_gradient(
         let r2 = dx * dx + dz * dz;
         let wij = weight(r2.sqrt(), re);
         if wij > 0.0 && r2 > 1e-24 {
-            let f = (ap[j] + ap[i]) / r2 * wij * inv_rho(arho, i, j, pair);
+            let f = (ap[j] - p_ref) / r2 * wij * inv_rho(arho, i, j, pair);
             gx += f * dx;
             gz += f * dz;
         }

@@ -49,10 +49,15 @@ _BASE_DOMAIN = int(os.environ.get("SLOSH_TEST_DOMAIN_BASE", "10"))
 _domain_ids = itertools.cycle(range(_BASE_DOMAIN, 101))
 
 
+def next_domain_id():
+    """The next unused domain id of this session (for fixtures wider than one test)."""
+    return next(_domain_ids)
+
+
 @pytest.fixture
 def ros_domain_id(monkeypatch):
     """A fresh ROS_DOMAIN_ID for this test, also exported for child processes it starts."""
-    domain_id = next(_domain_ids)
+    domain_id = next_domain_id()
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain_id))
     return domain_id
 

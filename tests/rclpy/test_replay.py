@@ -1,7 +1,7 @@
 """replay.py against real rclpy subscribers (Fast DDS over loopback, in the netns namespace).
 
-Each test uses its own ROS_DOMAIN_ID from 40..60 (the node's tests use lower ids), so endpoints
-of one test never meet another's.
+Each test uses its own ROS_DOMAIN_ID from the session's shared sequence (conftest.py), so
+endpoints of one test never meet another's.
 
 - In-process: the player (own node, own thread) replays 6 s of bag (a) to a subscription on
   /platform/pose, /platform/twist and /clock, after waiting for the subscriptions to match.
@@ -16,7 +16,6 @@ of one test never meet another's.
   --wait-subscribers and every message arrives.
 """
 
-import itertools
 import math
 import os
 import pathlib
@@ -33,28 +32,9 @@ sys.path.insert(0, str(pathlib.Path(__file__).parent))
 
 import replay  # noqa: E402
 
-_domains = itertools.cycle(range(40, 61))
 # the player thread shares the GIL with the spinning subscriber: hand it over within 1 ms
 # (default 5 ms), as two separate processes would not wait on each other at all
 sys.setswitchinterval(0.001)
-
-
-@pytest.fixture
-def domain(monkeypatch):
-    d = next(_domains)
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(d))
-    return d
-
-
-@pytest.fixture
-def context(domain):
-    import rclpy
-    from rclpy.context import Context
-
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    yield ctx
-    ctx.try_shutdown()
 
 
 def bag_values(bag, start_s, dur_s):
@@ -142,8 +122,8 @@ def play_window(context, rate, start_s=10.0, dur_s=6.0):
         sink.close()
 
 
-def test_replay_delivers_every_message_on_the_recorded_schedule(context):
-    player, sink, ref = play_window(context, rate=1.0)
+def test_replay_delivers_every_message_on_the_recorded_schedule(rclpy_context):
+    player, sink, ref = play_window(rclpy_context, rate=1.0)
     pose_ref = [d for t, _, d in ref if t == "/platform/pose"]
     twist_ref = [d for t, _, d in ref if t == "/platform/twist"]
     pose = [m for _, m in sink.got["/platform/pose"]]
@@ -188,23 +168,23 @@ def test_replay_delivers_every_message_on_the_recorded_schedule(context):
     assert player.clock_published == len(clock)
 
 
-def test_rate_factor_scales_the_wall_time(context):
-    player, sink, ref = play_window(context, rate=2.0, dur_s=4.0)
+def test_rate_factor_scales_the_wall_time(rclpy_context):
+    player, sink, ref = play_window(rclpy_context, rate=2.0, dur_s=4.0)
     sent = [s for t, _, s in player.send_times if t == "/platform/pose"]
     recorded = (ref[-1][1] - ref[0][1]) / 1e9
     wall = sent[-1] - sent[0]
     assert abs(wall - recorded / 2.0) <= 0.05 * recorded / 2.0, (wall, recorded)
 
 
-def test_cli_replays_the_bad_samples_bag(context, domain):
-    sink = Sink(context, ["/platform/pose", "/platform/twist", "/clock"])
+def test_cli_replays_the_bad_samples_bag(rclpy_context, ros_domain_id):
+    sink = Sink(rclpy_context, ["/platform/pose", "/platform/twist", "/clock"])
     try:
         proc = subprocess.Popen(
             [sys.executable, str(pathlib.Path(__file__).parent / "replay.py"),
              str(DATA / "bad_samples"), "--clock", "--wait-subscribers", "1", "--rate", "4",
              "--wait-timeout", "20"],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-            env=dict(os.environ, ROS_DOMAIN_ID=str(domain)))
+            env=dict(os.environ, ROS_DOMAIN_ID=str(ros_domain_id)))
         ref = bag_values(DATA / "bad_samples", 0, 1e6)
         n = len(ref)
         ok = sink.spin_until(
@@ -226,10 +206,10 @@ def test_cli_replays_the_bad_samples_bag(context, domain):
         sink.close()
 
 
-def test_loop_and_start_offset(context):
-    sink = Sink(context, ["/platform/pose", "/platform/twist"])
+def test_loop_and_start_offset(rclpy_context):
+    sink = Sink(rclpy_context, ["/platform/pose", "/platform/twist"])
     player = replay.BagPlayer(DATA / "harmonic_roll", rate=4.0, loop=2, start_offset=30.0, duration=1.0,
-                              wait_subscribers=1, context=context)
+                              wait_subscribers=1, context=rclpy_context)
     try:
         assert len(player.messages) == 100  # 1 s of bag time, 2 topics at 50 Hz
         player.start()

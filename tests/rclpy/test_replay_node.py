@@ -1,7 +1,7 @@
 """Recorded sea states replayed through slosh_node, and the node's own recording (issue 4, item 6).
 
 Run only through scripts/netns.sh (conftest.py checks). Each test has its own ROS_DOMAIN_ID from
-70..79 (test_node / test_toolchain use 10.., test_replay 40..60) and starts target/release/slosh_node
+the session's shared sequence (conftest.py) and starts target/release/slosh_node
 with a parameter file (the Molin case of config/molin_roll.yaml at dx = DX, driven by the bag's
 /platform/pose + /platform/twist, use_sim_time with /clock from the player, recording on).
 
@@ -16,7 +16,6 @@ within one frequency bin 2 pi / T_window of the sea state's peak 2 pi / Tp (the 
 loaded 2-core machine).
 """
 
-import itertools
 import json
 import math
 import os
@@ -39,6 +38,7 @@ from slosh_msgs.msg import InterfaceHeights
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 import replay  # noqa: E402
+from conftest import next_domain_id  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 BINARY = ROOT / "target" / "release" / "slosh_node"
@@ -48,26 +48,6 @@ W_ROLL = 1.83  # rad/s, bag (a)
 CHUNK_INTERVAL = 1.0  # s, record.chunk_interval (the default)
 
 RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE)
-
-_domains = itertools.cycle(range(70, 80))
-
-
-@pytest.fixture
-def domain(monkeypatch):
-    d = next(_domains)
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(d))
-    return d
-
-
-@pytest.fixture
-def context(domain):
-    from rclpy.context import Context
-
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    yield ctx
-    ctx.try_shutdown()
-
 
 def params_file(tmp_path, bag_dir, **extra):
     """The Molin case (config/molin_roll.yaml) driven by the bag, recording into bag_dir."""
@@ -245,7 +225,7 @@ def harmonic_runs(tmp_path_factory):
     """Bag (a), the first HARMONIC_S s, played twice (two nodes, two domains, two bags)."""
     out = []
     for k in range(2):
-        d = next(_domains)
+        d = next_domain_id()
         os.environ["ROS_DOMAIN_ID"] = str(d)
         from rclpy.context import Context
 
@@ -393,12 +373,12 @@ def test_vi_replaying_twice_gives_identical_recorded_outputs(harmonic_runs):
 JONSWAP_S = 30.0
 
 
-def test_ii_jonswap_outputs_finite_and_load_spectrum_peaks_at_the_sea_state(context, tmp_path):
+def test_ii_jonswap_outputs_finite_and_load_spectrum_peaks_at_the_sea_state(rclpy_context, tmp_path):
     meta = yaml.safe_load((DATA / "jonswap_roll_sway" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     motion = json.loads(meta["custom_data"]["slosh.motion"])
     tp = float(motion.get("tp_s") or motion.get("Tp_s") or 7.0)
     wp = 2 * math.pi / tp
-    r = Run(context, tmp_path, "jonswap_roll_sway", JONSWAP_S)
+    r = Run(rclpy_context, tmp_path, "jonswap_roll_sway", JONSWAP_S)
     try:
         r.play(timeout_s=400)
     finally:
@@ -424,8 +404,8 @@ def test_ii_jonswap_outputs_finite_and_load_spectrum_peaks_at_the_sea_state(cont
 # (iii) bad samples
 
 
-def test_iii_bad_samples_node_alive_warns_with_reasons_outputs_finite(context, tmp_path):
-    r = Run(context, tmp_path, "bad_samples", None, rate=1.0)
+def test_iii_bad_samples_node_alive_warns_with_reasons_outputs_finite(rclpy_context, tmp_path):
+    r = Run(rclpy_context, tmp_path, "bad_samples", None, rate=1.0)
     try:
         r.play(timeout_s=300)
         # still alive and publishing after the whole bag
@@ -455,13 +435,13 @@ def test_iii_bad_samples_node_alive_warns_with_reasons_outputs_finite(context, t
 # (v) kill -9 during recording
 
 
-def test_v_kill_9_loses_at_most_the_last_chunk(context, tmp_path):
+def test_v_kill_9_loses_at_most_the_last_chunk(rclpy_context, tmp_path):
     from mcap.reader import NonSeekingReader
     from mcap.records import Chunk
     from mcap.stream_reader import StreamReader
     from mcap_ros2.decoder import DecoderFactory
 
-    r = Run(context, tmp_path, "harmonic_roll", 12.0)
+    r = Run(rclpy_context, tmp_path, "harmonic_roll", 12.0)
     try:
         # record a few chunks' worth, then kill -9 mid-run
         r.play(until_ns=r.t_first + int(6e9), timeout_s=120)
