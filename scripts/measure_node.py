@@ -95,6 +95,10 @@ def run_once(domain, config, extra, seconds, publish_poses):
 
 
 def main():
+    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent / "tests" / "rclpy"))
+    from replay import require_loopback_namespace
+
+    require_loopback_namespace()
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--seconds", type=float, default=15.0)

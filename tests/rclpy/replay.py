@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import heapq
 import importlib
+import os
 import pathlib
 import sys
 import threading
@@ -255,7 +256,21 @@ class BagPlayer:
             self.send_times.append((m.topic, m.log_time, time.monotonic()))
 
 
+def require_loopback_namespace():
+    """Exit unless this process runs in a loopback-only network namespace (scripts/netns.sh) with
+    ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST: DDS traffic must never leave the machine."""
+    import socket
+
+    interfaces = sorted(name for _, name in socket.if_nameindex())  # this process's namespace
+    if interfaces != ["lo"] or os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") != "LOCALHOST":
+        sys.exit(
+            f"refusing to open DDS outside a loopback-only namespace (interfaces: {', '.join(interfaces)}); "
+            "run through scripts/netns.sh"
+        )
+
+
 def main(argv=None):
+    require_loopback_namespace()
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("bag", help="bag directory (with metadata.yaml) or .mcap file")
     ap.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1)")
