@@ -132,10 +132,29 @@ impl Case {
         let mut p = Particles::default();
         let nx = (len / dx).round() as usize;
         let nz = (cfg.tank.height / dx).round() as usize;
-        // The rest lattice is cut at the rest levels; a displaced or tilted state stretches
-        // each column layer by layer (piecewise linearly between the levels) instead of
-        // cutting the lattice at the displaced levels. A cut leaves steps of one dx, which
-        // relax at ~√(g dx) (0.3 m/s at dx = 0.01 m) and drown a 1 cm standing wave in noise.
+        // The rest lattice is cut at the rest levels, then a displaced or tilted state maps
+        // each layer onto its displaced levels by an exactly area-preserving column map:
+        // a column at x moves to X(x) with ∫₀^X t = h x (t the displaced, h the rest
+        // thickness of the layer) and is stretched by t(X)/h, so the Jacobian is 1 and the
+        // particle number density stays n⁰ to second order in the strain. (Stretching the
+        // columns in place changed the local density by ±5 % for a 1 cm standing wave, and the
+        // relaxation of those density errors swamped the wave; cutting the lattice at the
+        // displaced levels leaves one-dx steps that relax at ~√(g dx).)
+        let displaced = mode.is_some() || slope != 0.0;
+        let maps: Vec<ColumnMap> = (0..n)
+            .map(|i| {
+                let top = |x: f64| level_at(i, x);
+                let bot = |x: f64| if i + 1 < n { level_at(i + 1, x) } else { 0.0 };
+                ColumnMap::new(len, &|x| top(x) - bot(x))
+                    .ok_or_else(|| {
+                        format!(
+                            "config key `initial.amplitude` = {}: expected a displacement that leaves layer `{}` \
+                             a positive thickness everywhere",
+                            cfg.initial.amplitude, l.names[i]
+                        )
+                    })
+            })
+            .collect::<Result<_, _>>()?;
         for jz in 0..nz {
             let z = (jz as f64 + 0.5) * dx;
             for ix in 0..nx {
@@ -144,10 +163,12 @@ impl Case {
                 let Some(i) = (0..n).rev().find(|&i| z < rest_levels[i]) else {
                     continue;
                 };
-                let (r_top, r_bot) = (rest_levels[i], if i + 1 < n { rest_levels[i + 1] } else { 0.0 });
-                let (t, b) = (level_at(i, x), if i + 1 < n { level_at(i + 1, x) } else { 0.0 });
-                let zm = b + (z - r_bot) * (t - b) / (r_top - r_bot);
-                p.push(x, zm, i as u8);
+                let r_bot = if i + 1 < n { rest_levels[i + 1] } else { 0.0 };
+                let h = rest_levels[i] - r_bot;
+                let xm = if displaced { maps[i].map(x) } else { x };
+                let b = if i + 1 < n { level_at(i + 1, xm) } else { 0.0 };
+                let t = level_at(i, xm) - b;
+                p.push(xm, b + (z - r_bot) * t / h, i as u8);
             }
         }
         let geom = Geometry {
@@ -173,5 +194,78 @@ impl Case {
         } else {
             s.dt
         }
+    }
+}
+
+/// The horizontal part of the area-preserving column map of one layer: X(x) with
+/// ∫₀^X t(ξ) dξ = (x/L) ∫₀^L t (= h x for a displacement that keeps the layer's area).
+struct ColumnMap {
+    /// m, the cumulative area ∫₀^X t at the samples X = k L / M, scaled to end at 1.
+    cum: Vec<f64>,
+    length: f64,
+}
+
+impl ColumnMap {
+    const SAMPLES: usize = 4096;
+
+    /// `None` when the displaced thickness is not positive somewhere.
+    fn new(length: f64, thickness: &dyn Fn(f64) -> f64) -> Option<Self> {
+        let m = Self::SAMPLES;
+        let dxs = length / m as f64;
+        let mut cum = Vec::with_capacity(m + 1);
+        cum.push(0.0);
+        let mut prev = thickness(0.0);
+        if !(prev > 0.0) {
+            return None;
+        }
+        for k in 1..=m {
+            let t = thickness(k as f64 * dxs);
+            if !(t > 0.0) {
+                return None;
+            }
+            let last = *cum.last().unwrap();
+            cum.push(last + 0.5 * (prev + t) * dxs);
+            prev = t;
+        }
+        let total = cum[m];
+        for c in &mut cum {
+            *c /= total;
+        }
+        Some(Self { cum, length })
+    }
+
+    /// X for a rest abscissa x ∈ [0, L] (linear interpolation of the inverse table).
+    fn map(&self, x: f64) -> f64 {
+        let target = (x / self.length).clamp(0.0, 1.0);
+        let k = self.cum.partition_point(|&c| c < target).clamp(1, self.cum.len() - 1);
+        let (c0, c1) = (self.cum[k - 1], self.cum[k]);
+        let f = if c1 > c0 { (target - c0) / (c1 - c0) } else { 0.0 };
+        (k as f64 - 1.0 + f) * self.length / Self::SAMPLES as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ColumnMap;
+
+    /// The column map preserves area: the displaced area left of X(x) equals the rest area
+    /// h x, for a standing-wave-like thickness (analytic integral), to the table's accuracy.
+    #[test]
+    fn column_map_preserves_area() {
+        let (len, h, a) = (0.6, 0.2, 0.01);
+        let k = std::f64::consts::PI / len;
+        let t = |x: f64| h + a * (k * x).cos();
+        let area = |x: f64| h * x + a * (k * x).sin() / k;
+        let m = ColumnMap::new(len, &t).unwrap();
+        let mut prev = -1.0;
+        for i in 0..=60 {
+            let x = len * i as f64 / 60.0;
+            let xm = m.map(x);
+            assert!(xm > prev && (0.0..=len).contains(&xm), "monotone and inside: {xm}");
+            prev = xm;
+            let err = (area(xm) - h * x).abs();
+            assert!(err < 1e-7 * h * len, "area left of X({x}) off by {err} m²");
+        }
+        assert!(ColumnMap::new(len, &|x| 0.01 - 0.02 * (k * x).cos()).is_none(), "non-positive thickness");
     }
 }

@@ -217,7 +217,7 @@ fn g_dam_break_front() {
 /// interface heights at both walls within 0.3 dx of exact; load force within 2 % of the
 /// weight; moment within 3 % of the exact one.
 #[test]
-#[ignore = "fails: measured free-surface height at the left wall 2.50 dx from the exact value after 3 s (tolerance 0.3 dx)"]
+#[ignore = "fails: measured after 3 s every level too high (expansion): free surface +0.98 dx left / +1.51 dx right, interfaces +0.21 to +0.52 dx (tolerance 0.3 dx)"]
 fn b_static_tilt() {
     let dx = 0.02;
     let mut cfg = molin(dx, 0.002);
@@ -229,6 +229,7 @@ fn b_static_tilt() {
     assert_eq!(s.diverged_at, None, "solver diverged");
     let th = 4f64.to_radians();
     let ni = case.rest_levels.len();
+    let mut worst: f64 = 0.0;
     for (pi, &xp) in cfg.probes.x.iter().enumerate() {
         for k in 0..ni {
             let exact = case.rest_levels[k] + th.tan() * (xp - 0.5 * cfg.tank.length);
@@ -237,9 +238,10 @@ fn b_static_tilt() {
                 "tilt: probe {pi} interface {k}: {got:.4} m, exact {exact:.4} m, error {:.2} dx",
                 (got - exact).abs() / dx
             );
-            assert!((got - exact).abs() < 0.3 * dx);
+            worst = worst.max((got - exact).abs() / dx);
         }
     }
+    assert!(worst < 0.3, "worst interface height error {worst:.2} dx");
     let weight: f64 = (0..3)
         .map(|k| cfg.layers.density[k] * cfg.layers.thickness[k] * cfg.tank.length)
         .sum::<f64>()
