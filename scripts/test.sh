@@ -9,4 +9,4 @@ cargo test --release
 # the binaries the rclpy tests start (slosh run --record, target/release/slosh_node)
 cargo build --release
 bash scripts/setup_test_env.sh
-scripts/netns.sh .venv/bin/python -m pytest -q tests/rclpy
+scripts/netns.sh .venv/bin/python -m pytest -q -rxX tests/rclpy

@@ -39,6 +39,7 @@ pub fn params(cfg: &Config) -> Params {
         shifting: s.shifting,
         artificial_viscosity: s.artificial_viscosity,
         compression_only: s.density_compression_only,
+        volume_weights: s.volume_weights,
         projection: if s.projection == "paper" {
             crate::mps::Projection::Paper
         } else {
@@ -145,14 +146,13 @@ impl Case {
             .map(|i| {
                 let top = |x: f64| level_at(i, x);
                 let bot = |x: f64| if i + 1 < n { level_at(i + 1, x) } else { 0.0 };
-                ColumnMap::new(len, &|x| top(x) - bot(x))
-                    .ok_or_else(|| {
-                        format!(
-                            "config key `initial.amplitude` = {}: expected a displacement that leaves layer `{}` \
+                ColumnMap::new(len, &|x| top(x) - bot(x)).ok_or_else(|| {
+                    format!(
+                        "config key `initial.amplitude` = {}: expected a displacement that leaves layer `{}` \
                              a positive thickness everywhere",
-                            cfg.initial.amplitude, l.names[i]
-                        )
-                    })
+                        cfg.initial.amplitude, l.names[i]
+                    )
+                })
             })
             .collect::<Result<_, _>>()?;
         for jz in 0..nz {
@@ -215,12 +215,12 @@ impl ColumnMap {
         let mut cum = Vec::with_capacity(m + 1);
         cum.push(0.0);
         let mut prev = thickness(0.0);
-        if !(prev > 0.0) {
+        if prev.is_nan() || prev <= 0.0 {
             return None;
         }
         for k in 1..=m {
             let t = thickness(k as f64 * dxs);
-            if !(t > 0.0) {
+            if t.is_nan() || t <= 0.0 {
                 return None;
             }
             let last = *cum.last().unwrap();
@@ -266,6 +266,9 @@ mod tests {
             let err = (area(xm) - h * x).abs();
             assert!(err < 1e-7 * h * len, "area left of X({x}) off by {err} m²");
         }
-        assert!(ColumnMap::new(len, &|x| 0.01 - 0.02 * (k * x).cos()).is_none(), "non-positive thickness");
+        assert!(
+            ColumnMap::new(len, &|x| 0.01 - 0.02 * (k * x).cos()).is_none(),
+            "non-positive thickness"
+        );
     }
 }

@@ -175,6 +175,12 @@ pub struct SolverConfig {
     /// (compression). Default true; false = the paper's signed term (measured unstable at a
     /// free surface, see README).
     pub density_compression_only: bool,
+    /// With projection "exact": in the constraint B = Kᵀ diag(ωρ) each particle's weight is
+    /// the part of a full support it has, ω = min(1, λ_min(C)/(n⁰/2)) (C the moment matrix of
+    /// the corrected gradient; about ½ at a free surface), which makes B a consistent
+    /// divergence at the free surface, but speeds up thin free-surface flows (dam-break front
+    /// 33 % ahead at T = 0.84, see README). Default false (ω = 1).
+    pub volume_weights: bool,
 }
 impl Default for SolverConfig {
     fn default() -> Self {
@@ -202,6 +208,7 @@ impl Default for SolverConfig {
             artificial_viscosity: 0.0,
             projection: "exact".into(),
             density_compression_only: true,
+            volume_weights: false,
             virtual_air: true,
             split_density_correction: false,
             variable_density_ppe: true,

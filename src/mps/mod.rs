@@ -119,6 +119,14 @@ pub struct Params {
     /// (n* > n⁰). The deficit at and below a free surface comes from the truncated support,
     /// not from spreading, and relaxing it drove a growing surface mode (measured).
     pub compression_only: bool,
+    /// With the exact projection: weight each particle in the constraint B = Kᵀ diag(ωρ) by
+    /// the part of a full support it has, ω = min(1, λ_min(C_j)/(n⁰/2)). A free-surface
+    /// particle's corrected gradient divides by a moment matrix about half the interior one, so
+    /// with ω = 1 its velocity counts about twice in its neighbours' divergence: one step then
+    /// changed a divergence-free standing-wave field by 32 % at the surface (measured; 1.6 %
+    /// with the weights). Default off: a thin front of surface particles then barely enters
+    /// the constraints and runs ahead (dam break 33 % ahead of Martin & Moyce at T = 0.84).
+    pub volume_weights: bool,
 }
 
 impl Default for Params {
@@ -144,6 +152,7 @@ impl Default for Params {
             artificial_viscosity: 0.0,
             projection: Projection::Exact,
             compression_only: true,
+            volume_weights: false,
             variable_density_ppe: true,
             gradient: Gradient::Corrected,
             divergence_speed: 20.0,
@@ -891,13 +900,22 @@ impl Solver {
         };
         w.kick.build(&inputs);
         let k = &w.kick;
-        // kinetic-energy weights: the particles' masses per volume (phase densities), so the
-        // projection is orthogonal in the true kinetic energy (smoothed ρ only shapes K)
+        // kinetic-energy weights: the particles' masses per volume (phase densities; smoothed ρ
+        // only shapes K) times the volume weight ω of `Params::volume_weights`, so the kick is
+        // orthogonal in that weighted kinetic energy and cannot add to it
         let mass_rho: Vec<f64> = self
             .particles
             .phase
             .iter()
-            .map(|&ph| self.phases[ph as usize].density)
+            .enumerate()
+            .map(|(j, &ph)| {
+                let omega = if prm.volume_weights {
+                    (k.lmin[j] / (0.5 * c.n0)).clamp(0.0, 1.0)
+                } else {
+                    1.0
+                };
+                self.phases[ph as usize].density * omega
+            })
             .collect();
         let rho = &mass_rho;
         let mut fixed = w.surface.clone();

@@ -38,6 +38,9 @@ pub struct Kick {
     pub val: Vec<[f64; 2]>,
     /// Constant part from the ghosts' hydrostatic offsets, Pa/m per (kg/m³) (i.e. m/s² · …).
     pub k0: Vec<[f64; 2]>,
+    /// Smallest eigenvalue of each row's moment matrix C_j = Σ r⊗r W/r² (n⁰/2 on the full
+    /// lattice, about half that at a flat free surface).
+    pub lmin: Vec<f64>,
     /// Transpose: for column m the rows j and values, `t_start` indexed by m.
     t_start: Vec<usize>,
     t_row: Vec<u32>,
@@ -66,8 +69,8 @@ impl Kick {
     /// the correction matrix is near singular).
     pub fn build(&mut self, a: &KickInputs) -> &Self {
         let nf = a.nf;
-        let rows: Vec<(Vec<(u32, [f64; 2])>, [f64; 2])> = {
-            let mut v = vec![(Vec::new(), [0.0; 2]); nf];
+        let rows: Vec<KickRow> = {
+            let mut v = vec![(Vec::new(), [0.0; 2], 0.0); nf];
             par::fill(&mut v, |j| row(a, j));
             v
         };
@@ -75,8 +78,10 @@ impl Kick {
         self.col.clear();
         self.val.clear();
         self.k0.clear();
+        self.lmin.clear();
         self.start.push(0);
-        for (entries, k0) in rows {
+        for (entries, k0, lmin) in rows {
+            self.lmin.push(lmin);
             for (m, c) in entries {
                 self.col.push(m);
                 self.val.push(c);
@@ -136,8 +141,11 @@ impl Kick {
     }
 }
 
+/// One row of K: its (column, coefficient) entries, the constant part, and λ_min(C_j).
+type KickRow = (Vec<(u32, [f64; 2])>, [f64; 2], f64);
+
 /// Row j of K, duplicates merged (a neighbour and its ghosts share a column).
-fn row(a: &KickInputs, j: usize) -> (Vec<(u32, [f64; 2])>, [f64; 2]) {
+fn row(a: &KickInputs, j: usize) -> KickRow {
     let (ax, az) = (a.ax, a.az);
     let nf = a.nf;
     let rho_of = |k: usize| {
@@ -201,7 +209,8 @@ fn row(a: &KickInputs, j: usize) -> (Vec<(u32, [f64; 2])>, [f64; 2]) {
         add(&mut out, m, c);
     }
     add(&mut out, j, own);
-    (out, k0)
+    let lmin = 0.5 * (cxx + czz) - (0.25 * (cxx - czz).powi(2) + cxz * cxz).sqrt();
+    (out, k0, lmin)
 }
 
 /// A = Kᵀ diag(ρ) K on the unknown pressures; rows of fixed particles (P = 0: the free

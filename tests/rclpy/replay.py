@@ -120,7 +120,10 @@ class BagPlayer:
     start_offset / duration: s of bag time skipped at the start / played (None = to the end).
     clock: publish /clock (rosgraph_msgs/msg/Clock) from bag time at clock_hz and before each
     message. wait_subscribers: matched subscribers to wait for before starting, one number for
-    every topic or {topic: n}; wait_timeout in s. reliability / durability / depth override the
+    every topic or {topic: n}; wait_timeout in s; the match must hold for match_settle s before
+    playing, because DDS discovery is asymmetric: a writer can count a reader as matched before
+    that reader has matched the writer, and a reliable, volatile reader drops samples from a
+    writer it does not know yet (measured: the first of 926 poses lost once in CI). reliability / durability / depth override the
     recorded QoS of every publisher. remap: {bag topic: published topic}. topics: only these.
     The player makes its own node in `context` (default: the global rclpy context).
     """
@@ -128,7 +131,7 @@ class BagPlayer:
     def __init__(self, bag, *, rate=1.0, loop=1, start_offset=0.0, duration=None, clock=False,
                  clock_hz=100.0, wait_subscribers=0, wait_timeout=10.0, reliability=None,
                  durability=None, depth=None, remap=None, topics=None, context=None,
-                 node_name="slosh_replay"):
+                 node_name="slosh_replay", match_settle=0.3):
         import rclpy
         from rclpy.qos import QoSProfile
 
@@ -164,6 +167,7 @@ class BagPlayer:
         if isinstance(wait_subscribers, int):
             wait_subscribers = {name: wait_subscribers for name in self.publishers}
         self.wait_subscribers = wait_subscribers
+        self.match_settle = match_settle
         self.wait_timeout = wait_timeout
         self.published = {name: 0 for name in self.publishers}
         self.clock_published = 0
@@ -192,11 +196,18 @@ class BagPlayer:
     # -- playing -------------------------------------------------------------------------------
     def wait_for_subscribers(self) -> bool:
         deadline = time.monotonic() + self.wait_timeout
+        matched_since = None
         while not self._stop.is_set():
             missing = {t: n for t, n in self.wait_subscribers.items()
                        if t in self.publishers and self.publishers[t].get_subscription_count() < n}
-            if not missing:
+            if missing:
+                matched_since = None
+            elif not any(self.wait_subscribers.values()):
                 return True
+            else:
+                matched_since = matched_since or time.monotonic()
+                if time.monotonic() - matched_since >= self.match_settle:
+                    return True
             if time.monotonic() > deadline:
                 raise TimeoutError(f"subscribers not matched after {self.wait_timeout} s: {missing}")
             time.sleep(0.01)

@@ -132,12 +132,6 @@ def quat_about_y(theta):
     return (0.0, math.sin(theta / 2), 0.0, math.cos(theta / 2))
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="solver misses the static tilt (same as validation row b): measured 2026-12-13 with the exact "
-    "projection over 1 s of outputs: max height error 0.331 dx (left) / 0.528 dx (right) against 0.3 dx; load "
-    "errors Fx 1.3 %, Fz 0.9 % of the weight, My 3.6 % of the moment against 3 %",
-)
 def test_constant_tilted_pose_gives_static_tilt(rclpy_context, node_process):
     """(i) A constant pose tilted 4° about the section normal: heights within 0.3 dx of the exact
     tilted surface and loads within 3 % of the weight (force) and of the moment."""
