@@ -43,6 +43,13 @@ fn cfg(dir: &Path) -> RecordConfig {
     }
 }
 
+/// The "/p" PoseStamped channel (reliable, depth 1) that most tests write to.
+fn pose_channel(rec: &Recorder) -> ChannelHandle {
+    rec.channel("/p", "geometry_msgs/msg/PoseStamped", &Qos::reliable(1))
+        .unwrap()
+        .unwrap()
+}
+
 fn decode<'a, T: serde::Deserialize<'a>>(data: &'a [u8]) -> T {
     assert_eq!(&data[..4], &[0, 1, 0, 0], "CDR little-endian encapsulation header");
     cdr_encoding::from_bytes::<T, byteorder::LittleEndian>(&data[4..])
@@ -216,10 +223,7 @@ fn truncated_file_reads_up_to_its_last_complete_chunk() {
         ..cfg(&dir)
     };
     let rec = Recorder::open(&c, "").unwrap();
-    let ch = rec
-        .channel("/p", "geometry_msgs/msg/PoseStamped", &Qos::reliable(1))
-        .unwrap()
-        .unwrap();
+    let ch = pose_channel(&rec);
     let h = rec.handle();
     for k in 0..2000u32 {
         h.write(ch, k as u64, k as u64, cdr(&pose(k)));
@@ -271,10 +275,7 @@ fn a_kill_loses_at_most_one_chunk_interval() {
         ..cfg(&dir)
     };
     let rec = Recorder::open(&c, "").unwrap();
-    let ch = rec
-        .channel("/p", "geometry_msgs/msg/PoseStamped", &Qos::reliable(1))
-        .unwrap()
-        .unwrap();
+    let ch = pose_channel(&rec);
     let h = rec.handle();
     let start = Instant::now();
     let mut snapshot = None;
@@ -362,10 +363,7 @@ fn a_full_queue_drops_and_counts_without_blocking() {
         ..cfg(&dir)
     };
     let rec = Recorder::open(&c, "").unwrap();
-    let ch = rec
-        .channel("/p", "geometry_msgs/msg/PoseStamped", &Qos::reliable(1))
-        .unwrap()
-        .unwrap();
+    let ch = pose_channel(&rec);
     let h = rec.handle();
     let n = 1000u32;
     let slowest;
@@ -492,10 +490,7 @@ fn a_disk_full_during_the_run_is_reported_and_publishing_goes_on() {
         limit: 20_000,
     };
     let rec = Recorder::start(&c, d.clone(), d.join("bag_0.mcap"), Box::new(sink), "").unwrap();
-    let ch = rec
-        .channel("/p", "geometry_msgs/msg/PoseStamped", &Qos::reliable(1))
-        .unwrap()
-        .unwrap();
+    let ch = pose_channel(&rec);
     let h = rec.handle();
     for k in 0..2000u32 {
         let t = Instant::now();
