@@ -36,6 +36,8 @@ pub fn params(cfg: &Config) -> Params {
         clamp_negative_pressure: s.clamp_negative_pressure,
         collision_distance: s.collision_distance,
         collision_restitution: s.collision_restitution,
+        stabilization: s.stabilization,
+        stabilization_speed: s.stabilization_speed,
         shifting: s.shifting,
         artificial_viscosity: s.artificial_viscosity,
         compression_only: s.density_compression_only,
@@ -48,6 +50,8 @@ pub fn params(cfg: &Config) -> Params {
         variable_density_ppe: s.variable_density_ppe,
         divergence_speed: 20.0,
         virtual_air: s.virtual_air,
+        hydrostatic_air: s.hydrostatic_air,
+        divergence_free_slip: s.divergence_free_slip,
         split_density_correction: s.split_density_correction,
         gradient: match s.gradient.as_str() {
             "pmin" => crate::mps::Gradient::Pmin,

@@ -149,6 +149,13 @@ pub struct SolverConfig {
     pub collision_distance: f64,
     /// Restitution of the collision model. Default 0.2. Range [0, 1].
     pub collision_restitution: f64,
+    /// Stability aid outside the paper: pairs closer than r_DS (in dx; walls: a particle and
+    /// its mirror image) are pushed apart by a one-sided spring (see README). 0 = off.
+    /// Default 1.0, range [0, 1].
+    pub stabilization: f64,
+    /// m/s: speed c_s of that spring, ΔP = ρ_ij c_s² (r_DS − r)/dx; 0 = the quadratic
+    /// dynamic stabilization of Tsuruta et al. (2013). Default 0.5, range [0, 10].
+    pub stabilization_speed: f64,
     /// PPE in the variable-density form ∇·(ρ⁻¹∇P) (pair coefficient 2/(ρ_i+ρ_j)); false =
     /// Eq. 17 as printed (ρ_i outside the Laplacian). Identical for one phase. Default true.
     pub variable_density_ppe: bool,
@@ -158,6 +165,13 @@ pub struct SolverConfig {
     /// Outside the paper: couple the empty part of the Laplacian support (air above a free
     /// surface) to P = 0 in the PPE. Default true.
     pub virtual_air: bool,
+    /// Outside the paper, with `virtual_air`: the empty part of the support carries the
+    /// hydrostatic extrapolation P_i + ρ f·r (exact for a fluid at rest), with the P = 0 air's
+    /// stiffness kept for the pressure change per step. Default true.
+    pub hydrostatic_air: bool,
+    /// Outside the paper: wall ghosts mirror only the wall-normal velocity in the divergence
+    /// of Eq. 17 (free slip); viscosity keeps the no-slip ghosts of Eq. 20. Default true.
+    pub divergence_free_slip: bool,
     /// Outside the paper: the γ (density) part of Eq. 17 is solved separately and only
     /// shifts positions, adding no velocity. Default false (measured effect mixed, README).
     pub split_density_correction: bool,
@@ -167,13 +181,12 @@ pub struct SolverConfig {
     /// Stability aid outside the paper: artificial kinematic viscosity added to every pair in
     /// Eq. 8, m²/s. Default 0, range [0, 0.01].
     pub artificial_viscosity: f64,
-    /// Pressure projection: "exact" (default; the consistent projection, a departure from the
-    /// paper that keeps the step from amplifying odd–even patterns, see README) or "paper"
-    /// (Eq. 17 with the MPS Laplacian). Unitless choice.
+    /// Pressure projection: "paper" (default; Eq. 17 with the MPS Laplacian) or "exact" (the
+    /// consistent projection A = Kᵀ diag(ρ) K, see README). Unitless choice.
     pub projection: String,
-    /// With projection "exact": the density term of Eq. 17 acts only where n* > n⁰
-    /// (compression). Default true; false = the paper's signed term (measured unstable at a
-    /// free surface, see README).
+    /// The density term of Eq. 17 acts only where n* > n⁰ (compression). Default true; false =
+    /// the paper's signed term (a deficit at a free surface is the truncated support, not
+    /// spreading; the signed term made a standing wave expand and diverge at 4.2 s, measured).
     pub density_compression_only: bool,
     /// With projection "exact": in the constraint B = Kᵀ diag(ωρ) each particle's weight is
     /// the part of a full support it has, ω = min(1, λ_min(C)/(n⁰/2)) (C the moment matrix of
@@ -204,12 +217,16 @@ impl Default for SolverConfig {
             clamp_negative_pressure: false,
             collision_distance: 0.5,
             collision_restitution: 0.2,
+            stabilization: 1.0,
+            stabilization_speed: 0.5,
             shifting: 0.0,
             artificial_viscosity: 0.0,
-            projection: "exact".into(),
+            projection: "paper".into(),
             density_compression_only: true,
             volume_weights: false,
             virtual_air: true,
+            hydrostatic_air: true,
+            divergence_free_slip: true,
             split_density_correction: false,
             variable_density_ppe: true,
             gradient: "corrected".into(),
@@ -493,6 +510,15 @@ impl Config {
         in_range("solver.surface_n_high", s.surface_n_high, 0.0, 1.2, true, "n0")?;
         in_range("solver.surface_f", s.surface_f, 0.0, 2.0, true, "|F0|")?;
         in_range("solver.collision_distance", s.collision_distance, 0.0, 1.0, false, "dx")?;
+        in_range("solver.stabilization", s.stabilization, 0.0, 1.0, false, "dx")?;
+        in_range(
+            "solver.stabilization_speed",
+            s.stabilization_speed,
+            0.0,
+            10.0,
+            false,
+            "m/s",
+        )?;
         in_range(
             "solver.collision_restitution",
             s.collision_restitution,

@@ -85,6 +85,21 @@ pub struct Params {
     pub collision_distance: f64,
     /// Restitution coefficient of the collision model, in [0, 1]. Default 0.2.
     pub collision_restitution: f64,
+    /// Stability aid outside the paper (after the dynamic stabilization of Tsuruta, Khayyer &
+    /// Gotoh 2013): pairs closer than r_DS = `stabilization·l0` (walls: a particle and its
+    /// mirror image) get a repulsive pair pressure ΔP_ij through the gradient of Eq. 5,
+    /// applied after the pressure correction. 0 = off. Default 1.0.
+    ///
+    /// Why: the corrected gradient and the divergence of Eq. 7 do not see a row whose
+    /// particles are displaced alternately up and down (a compression of the vertical pairs at
+    /// second order in n); it grew from noise in the three layers at rest until they diverged
+    /// at 4.8 s (7 s without tension, measured). A one-sided spring on compressed pairs
+    /// restores it at first order and leaves the regular lattice untouched.
+    pub stabilization: f64,
+    /// m/s: the spring's speed c_s, ΔP_ij = ρ_iρ_j/(ρ_i+ρ_j)·c_s²·(r_DS − r_ij)/l0 (linear in the
+    /// compression); 0 = Tsuruta's form ΔP_ij = ρ_iρ_j/(ρ_i+ρ_j)·((r_DS − r_ij)/Δt)², which is
+    /// second order and did not stop the growth (measured). Default 0.5.
+    pub stabilization_speed: f64,
     /// PPE in the variable-density form ⟨∇·(ρ⁻¹∇P)⟩ with the pair coefficient 2/(ρ_i+ρ_j),
     /// instead of Eq. 17's ρ_i⁻¹⟨∇²P⟩ (identical for one phase; see README). Default on.
     pub variable_density_ppe: bool,
@@ -96,6 +111,19 @@ pub struct Params {
     /// the truncated Laplacian doubles the pressure one row below the surface (measured
     /// 404 Pa against 196 Pa exact). Default on.
     pub virtual_air: bool,
+    /// Outside the paper, with `virtual_air`: the missing part of the support carries the
+    /// hydrostatic extrapolation P_i + ρ_i f·r instead of P = 0, so the PPE row is exact for a
+    /// hydrostatic field (with P = 0 air a column at rest got 1.42 ρg·l0 one row below the
+    /// surface instead of 1.00 and its surface row lifted off, measured). The P = 0 air's
+    /// diagonal is kept for the pressure change since the last step (lagged defect
+    /// correction): without it the near-surface projection overshoots and a standing wave
+    /// diverged within 0.7 s (measured). Default on.
+    pub hydrostatic_air: bool,
+    /// Outside the paper: the ghost velocities in the divergence of u* (Eq. 7) mirror only the
+    /// wall-normal component (free slip); viscosity keeps the no-slip ghosts of Eq. 20. With
+    /// no-slip ghosts the tangential flow over a disordered wall row reads as divergence and
+    /// the bottom rows of a standing wave broke up after 4.5 s (measured). Default on.
+    pub divergence_free_slip: bool,
     /// Outside the paper: solve Eq. 17's two source terms separately; the divergence part
     /// corrects velocity and position, the density part (γ term) only shifts positions, so
     /// relaxing density errors adds no kinetic energy. Default off: the measured effect is
@@ -115,9 +143,10 @@ pub struct Params {
     /// Pressure projection: the paper's (MPS Laplacian, then the gradient) or the consistent
     /// one of [`projection`] (departure from the paper, see there).
     pub projection: Projection,
-    /// With the exact projection: Eq. 17's density term acts on compression only
-    /// (n* > n⁰). The deficit at and below a free surface comes from the truncated support,
-    /// not from spreading, and relaxing it drove a growing surface mode (measured).
+    /// Eq. 17's density term relaxes compression (n* > n⁰) always, and a deficit only where the
+    /// particle's Laplacian support is full (Σ W ≥ 0.97 n⁰; the paper projection) or never (the
+    /// exact projection). A deficit at and below a free surface comes from the truncated
+    /// support, not from spreading: relaxing it made a standing wave expand (measured).
     pub compression_only: bool,
     /// With the exact projection: weight each particle in the constraint B = Kᵀ diag(ωρ) by
     /// the part of a full support it has, ω = min(1, λ_min(C_j)/(n⁰/2)). A free-surface
@@ -148,15 +177,19 @@ impl Default for Params {
             clamp_negative_pressure: false,
             collision_distance: 0.5,
             collision_restitution: 0.2,
+            stabilization: 1.0,
+            stabilization_speed: 0.5,
             shifting: 0.0,
             artificial_viscosity: 0.0,
-            projection: Projection::Exact,
+            projection: Projection::Paper,
             compression_only: true,
             volume_weights: false,
             variable_density_ppe: true,
             gradient: Gradient::Corrected,
             divergence_speed: 20.0,
             virtual_air: true,
+            hydrostatic_air: true,
+            divergence_free_slip: true,
             split_density_correction: false,
         }
     }
@@ -459,6 +492,15 @@ impl Solver {
             } else {
                 (0.0, 0.0)
             };
+            if body_dt != 0.0 && l.vel_sign < 0.0 && self.params.divergence_free_slip {
+                // free slip for the divergence (see `Params::divergence_free_slip`): only the
+                // wall-normal components are mirrored
+                let su = if l.dr[0] != 0.0 { -1.0 } else { 1.0 };
+                let sw = if l.dr[1] != 0.0 { -1.0 } else { 1.0 };
+                w.au.push(su * (u[s] - bu) + bu);
+                w.aw.push(sw * (v[s] - bw) + bw);
+                continue;
+            }
             w.au.push(l.vel_sign * (u[s] - bu) + bu);
             w.aw.push(l.vel_sign * (v[s] - bw) + bw);
         }
@@ -685,6 +727,8 @@ impl Solver {
             {
                 let scale = c.lambda_lap * c.n0_lap / (2.0 * DIM);
                 let air = prm.virtual_air;
+                let hydro_air = prm.hydrostatic_air;
+                let pprev = &self.particles.p;
                 let split = prm.split_density_correction;
                 let (ax, az, nl, links, surf, rho, fx, fz, nd, div) = (
                     &w.ax, &w.az, &w.nl, &w.links, &w.surface, &w.rho, &w.fx, &w.fz, &w.nd, &w.div,
@@ -711,6 +755,7 @@ impl Solver {
                     let mut b = -scale * (1.0 - prm.gamma) / dt * div[i];
                     let mut d = 0.0;
                     let mut nlap = 0.0;
+                    let (mut srx, mut srz) = (0.0, 0.0);
                     for &j in nl.of(i) {
                         let j = j as usize;
                         let r = ((ax[j] - ax[i]).powi(2) + (az[j] - az[i]).powi(2)).sqrt();
@@ -719,6 +764,8 @@ impl Solver {
                             continue;
                         }
                         nlap += wij;
+                        srx += (ax[j] - ax[i]) * wij;
+                        srz += (az[j] - az[i]) * wij;
                         let rj = if j < nf {
                             rho[j]
                         } else {
@@ -751,8 +798,26 @@ impl Solver {
                         }
                     }
                     // density-invariance part of Eq. 17 (number density of r_e)
-                    let bd = scale * prm.gamma / (dt * dt) * (nd[i] - c.n0) / c.n0;
-                    if air {
+                    let e = (nd[i] - c.n0) / c.n0;
+                    // a deficit is relaxed only with a full Laplacian support: near a free
+                    // surface it is the truncated support, not spreading (see `compression_only`)
+                    let e = if prm.compression_only && nlap < FULL_SUPPORT * c.n0_lap {
+                        e.max(0.0)
+                    } else {
+                        e
+                    };
+                    let bd = scale * prm.gamma / (dt * dt) * e;
+                    if air && hydro_air {
+                        // the missing part of the support carries the hydrostatic extrapolation
+                        // P_i + ρ_i f·r_ij, with Σ_missing r W = −Σ_present r W: the row is then
+                        // exact for a hydrostatic field on any arrangement. The P = 0 air's
+                        // stiffness is kept for the change of pressure since the last step
+                        // (defect correction lagged by one step; see `Params::hydrostatic_air`).
+                        b -= fx[i] * srx + fz[i] * srz;
+                        let wm = (c.n0_lap - nlap).max(0.0) / rho[i];
+                        d += wm;
+                        b += wm * pprev[i];
+                    } else if air {
                         // neighbours missing from the Laplacian's support (the air above a free
                         // surface) count as points at P = 0, so the surface condition acts where
                         // the liquid ends rather than only at the surface particles
@@ -839,6 +904,9 @@ impl Solver {
         }
         w.ustar = ustar;
         w.wstar = wstar;
+        if prm.stabilization > 0.0 {
+            self.stabilize(dt);
+        }
         if prm.shifting > 0.0 {
             self.shift();
         }
@@ -1056,6 +1124,64 @@ impl Solver {
         }
     }
 
+    /// Dynamic stabilization (see [`Params::stabilization`]) from the final positions, over the
+    /// r* neighbour list (fluid partners) and each particle's mirror images in the walls;
+    /// Jacobi-style and pairwise antisymmetric, so momentum between fluid particles is kept.
+    fn stabilize(&mut self, dt: f64) {
+        let nf = self.particles.len();
+        let l0 = self.params.dx;
+        let c = self.consts;
+        let rds = self.params.stabilization * l0;
+        let spring = self.params.stabilization_speed;
+        let g = &self.geom;
+        let p = &self.particles;
+        let phases = &self.phases;
+        let nl = &self.w.nl;
+        let mut dv: Vec<[f64; 2]> = vec![[0.0; 2]; nf];
+        let coef = DIM / c.n0;
+        par::fill(&mut dv, |i| {
+            let ri = phases[p.phase[i] as usize].density;
+            let (xi, zi) = (p.x[i], p.z[i]);
+            let (mut gx, mut gz) = (0.0, 0.0);
+            let mut pair = |dx: f64, dz: f64, rj: f64| {
+                let r2 = dx * dx + dz * dz;
+                if r2 >= rds * rds || r2 <= 1e-24 {
+                    return;
+                }
+                let r = r2.sqrt();
+                let du = (rds - r) / dt;
+                let dp = if spring > 0.0 {
+                    ri * rj / (ri + rj) * spring * spring * (rds - r) / l0
+                } else {
+                    ri * rj / (ri + rj) * du * du
+                };
+                let f = dp / r2 * weight(r, c.re);
+                gx += f * dx;
+                gz += f * dz;
+            };
+            for &j in nl.of(i) {
+                let j = j as usize;
+                if j < nf {
+                    pair(p.x[j] - xi, p.z[j] - zi, phases[p.phase[j] as usize].density);
+                }
+            }
+            if !g.periodic_x {
+                pair(-2.0 * xi, 0.0, ri);
+                pair(2.0 * (g.length - xi), 0.0, ri);
+            }
+            pair(0.0, -2.0 * zi, ri);
+            pair(0.0, 2.0 * (g.height - zi), ri);
+            [-dt * coef * gx / ri, -dt * coef * gz / ri]
+        });
+        let p = &mut self.particles;
+        for i in 0..nf {
+            p.u[i] += dv[i][0];
+            p.w[i] += dv[i][1];
+            p.x[i] += dt * dv[i][0];
+            p.z[i] += dt * dv[i][1];
+        }
+    }
+
     /// Collision model (a stability aid outside the paper): for each pair closer than
     /// `collision_distance·l0` that is still approaching, the normal relative velocity is
     /// reversed with restitution e, sharing the impulse by the reduced mass (momentum is
@@ -1109,6 +1235,9 @@ impl Solver {
         (pairs / 2.0) as usize
     }
 }
+
+/// Fraction of n⁰ (Laplacian radius) above which a particle's support counts as full.
+const FULL_SUPPORT: f64 = 0.97;
 
 /// The 1/ρ of a pair: 2/(ρ_i+ρ_j) in the variable-density form (consistent with the PPE's
 /// Laplacian), else 1/ρ_i (the paper's −∇P/ρ_i).
