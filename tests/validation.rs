@@ -471,3 +471,33 @@ fn one_step_projection(mut cfg: Config) {
     }
     assert!(worst.0 < 1.0, "row {}: change {:.2} × its tolerance", worst.1, worst.0);
 }
+
+/// `solver.hydrostatic_air` (not one of rows a–i): water 0.2 m deep at rest, dx = 0.01 m,
+/// after 0.2 s: the pressure one row below the free-surface row must be ρ g l0 within 2 %
+/// (the surface row carries P = 0). Measured 98.0 Pa against 98.1. With P = 0 air
+/// (`hydrostatic_air: false`) 110.0 Pa, and 138.9 Pa (1.42 ρ g l0) at the first step, which
+/// pushed the surface row up.
+#[test]
+fn hydrostatic_air_keeps_the_surface_row_in_equilibrium() {
+    let mut cfg = molin(0.01, 0.002);
+    cfg.tank.length = 0.6;
+    cfg.tank.height = 0.4;
+    layers(&mut cfg, &["water"], &[1000.0], &[1e-3], &[0.2], &[0.0]);
+    let mut case = Case::new(&cfg).unwrap();
+    let kin = case.motion.kinematics(0.0);
+    // the P = 0 stiffness is lagged on the previous pressure, which starts at 0
+    for _ in 0..100 {
+        case.solver.step(&kin, 0.002);
+    }
+    let p = &case.solver.particles;
+    let (mut sum, mut c) = (0.0, 0.0);
+    for i in 0..p.len() {
+        if (p.z[i] - 0.185).abs() < 0.003 && p.x[i] > 0.1 && p.x[i] < 0.5 {
+            sum += p.p[i];
+            c += 1.0;
+        }
+    }
+    let (got, exact) = (sum / c, 1000.0 * 9.81 * 0.01);
+    println!("one row below the surface: P = {got:.1} Pa, ρ g l0 = {exact:.1} Pa");
+    assert!((got - exact).abs() / exact < 0.02, "P {got} vs {exact}");
+}

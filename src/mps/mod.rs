@@ -1420,3 +1420,60 @@ fn tension_force(
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn two_particles(x: [f64; 2], z: [f64; 2]) -> Solver {
+        let l0 = 0.01;
+        let params = Params {
+            dx: l0,
+            ..Default::default()
+        };
+        let mut p = Particles::default();
+        p.push(x[0], z[0], 0);
+        p.push(x[1], z[1], 0);
+        let geom = Geometry {
+            length: 0.2,
+            height: 0.2,
+            periodic_x: false,
+        };
+        let phase = Phase {
+            density: 1000.0,
+            viscosity: 1e-3,
+        };
+        let mut s = Solver::new(geom, vec![phase], vec![], params, p);
+        let (x, z) = (s.particles.x.clone(), s.particles.z.clone());
+        s.rebuild(&x, &z);
+        s
+    }
+
+    /// The pair spring of `Params::stabilization`: a pair at 0.6 l0 gets equal and opposite
+    /// kicks of the size the pair pressure ΔP = ρ/2·c_s²·(l0 − r)/l0 gives through Eq. 5
+    /// (to 1e-12), a pair at 1.1 l0 none, and a particle 0.3 l0 from a wall is pushed off it.
+    #[test]
+    fn stabilization_pushes_close_pairs_apart() {
+        let (l0, dt) = (0.01, 0.002);
+        let mut s = two_particles([0.1, 0.1 + 0.6 * l0], [0.1, 0.1]);
+        s.stabilize(dt);
+        let p = &s.particles;
+        let (r, rho, cs) = (0.6 * l0, 1000.0, s.params.stabilization_speed);
+        let dp = 0.5 * rho * cs * cs * (l0 - r) / l0;
+        let expect = dt * DIM / s.consts.n0 * dp / r * weight(r, s.consts.re) / rho;
+        assert!((p.u[0] + expect).abs() < 1e-12 * expect && (p.u[1] - expect).abs() < 1e-12 * expect);
+        assert!(p.w[0].abs() < 1e-15 && p.w[1].abs() < 1e-15);
+        assert!(p.x[1] - p.x[0] > r, "the pair moves apart");
+
+        let mut s = two_particles([0.1, 0.1 + 1.1 * l0], [0.1, 0.1]);
+        s.stabilize(dt);
+        assert_eq!(s.particles.u, vec![0.0, 0.0]);
+
+        let mut s = two_particles([0.3 * l0, 0.1], [0.1, 0.1]);
+        s.stabilize(dt);
+        assert!(
+            s.particles.u[0] > 0.0 && s.particles.w[0].abs() < 1e-15,
+            "pushed off the wall"
+        );
+    }
+}
