@@ -162,8 +162,9 @@ pub struct SolverConfig {
     /// Pressure gradient: "corrected" (first-order correction matrix, default) or "pmin"
     /// (Eq. 5 as printed). See README for why the default departs from the paper.
     pub gradient: String,
-    /// Outside the paper: couple the empty part of the Laplacian support (air above a free
-    /// surface) to P = 0 in the PPE. Default true.
+    /// Outside the paper: the empty part of the Laplacian support (air above a free surface)
+    /// enters the PPE, at P = 0, or with `hydrostatic_air` at the hydrostatic extrapolation.
+    /// Default true.
     pub virtual_air: bool,
     /// Outside the paper, with `virtual_air`: the empty part of the support carries the
     /// hydrostatic extrapolation P_i + ρ f·r (exact for a fluid at rest), with the P = 0 air's
