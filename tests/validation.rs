@@ -160,7 +160,7 @@ fn c_standing_wave_frequency() {
 /// Row g: dam break of a water column a × 2a (a = 0.1 m, dx = a/20), front position against
 /// Martin & Moyce (1952) within 10 % for T = t√(2g/a) ≤ 2.5.
 #[test]
-#[ignore = "fails: measured front error 0.7 % at T = 0.41, then the front runs ahead: 19.1 % at 0.84, 54.3 % at 1.19, 183 % at 1.43 (splashing particles)"]
+#[ignore = "fails: measured front error 0.7 % at T = 0.41, then the front runs ahead: 19.1 % at 0.84, 26.1 % at 1.19, 51.2 % at 1.43, 139 % at 1.63 (splashing particles)"]
 fn g_dam_break_front() {
     let a = 0.1;
     let mut cfg = molin(a / 20.0, 0.0005);
@@ -216,7 +216,7 @@ fn g_dam_break_front() {
 /// interface heights at both walls within 0.3 dx of exact; load force within 2 % of the
 /// weight; moment within 3 % of the exact one.
 #[test]
-#[ignore = "fails: measured — the solver diverges at 1.59 s (three layers, tilted gravity)"]
+#[ignore = "fails: measured — the solver diverges at 1.67 s (three layers, tilted gravity)"]
 fn b_static_tilt() {
     let dx = 0.02;
     let mut cfg = molin(dx, 0.002);
@@ -262,7 +262,7 @@ fn b_static_tilt() {
 /// Row d: the Molin tank started in the n = 1 in-phase internal mode (amplitude 0.02 m) at
 /// dx = 0.02 m: frequency within 3 % of `modes` (1.830 rad/s).
 #[test]
-#[ignore = "fails: measured — the solver diverges at 5.26 s (in-phase internal mode, 0.02 m)"]
+#[ignore = "fails: measured — the solver diverges at 5.61 s (in-phase internal mode, 0.02 m)"]
 fn d_molin_in_phase_mode() {
     let mut cfg = molin(0.02, 0.002);
     cfg.initial.mode = 1;
@@ -418,8 +418,8 @@ fn projection_keeps_a_divergence_free_field() {
 }
 
 /// The same one-step check for the default (paper) projection, an approximate projection.
+/// Measured: surface row 0.78 %, next row 0.61 %, deeper rows ≤ 0.44 %.
 #[test]
-#[ignore = "fails: measured surface row 6.76 % (tol 5 %), next row 3.26 % (tol 1 %), deeper rows ≤ 0.64 %"]
 fn default_projection_keeps_a_divergence_free_field() {
     one_step_projection(molin(0.01, 0.002));
 }

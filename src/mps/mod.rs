@@ -723,158 +723,173 @@ impl Solver {
         let (kick, shift) = if prm.projection == Projection::Exact {
             self.exact_projection(&ustar, &wstar, dt, &mut stats)
         } else {
-            // assemble Σ_j W (P_i − P_j) = −(λn⁰/2d)·RHS_i (+ ghost hydrostatic constants)
-            {
-                let scale = c.lambda_lap * c.n0_lap / (2.0 * DIM);
-                let air = prm.virtual_air;
-                let hydro_air = prm.hydrostatic_air;
-                let pprev = &self.particles.p;
-                let split = prm.split_density_correction;
-                let (ax, az, nl, links, surf, rho, fx, fz, nd, div) = (
-                    &w.ax, &w.az, &w.nl, &w.links, &w.surface, &w.rho, &w.fx, &w.fz, &w.nd, &w.div,
-                );
-                let mat = &mut w.mat;
-                mat.diag.clear();
-                mat.start.clear();
-                mat.col.clear();
-                mat.val.clear();
-                mat.start.push(0);
-                w.rhs.clear();
-                w.rhs_d.clear();
-                for i in 0..nf {
-                    if surf[i] {
-                        mat.diag.push(1.0);
-                        w.rhs.push(0.0);
-                        w.rhs_d.push(0.0);
-                        mat.start.push(mat.col.len());
-                        continue;
-                    }
-                    // Eq. 17 divided by ρ_i; with the variable-density form the Laplacian carries
-                    // the pair coefficient 2/(ρ_i+ρ_j) (= 1/ρ for one phase, so Eq. 17 exactly)
-                    // Eq. 17 divided by ρ_i: divergence part here, density part below
-                    let mut b = -scale * (1.0 - prm.gamma) / dt * div[i];
-                    let mut d = 0.0;
-                    let mut nlap = 0.0;
-                    let (mut srx, mut srz) = (0.0, 0.0);
-                    for &j in nl.of(i) {
-                        let j = j as usize;
-                        let r = ((ax[j] - ax[i]).powi(2) + (az[j] - az[i]).powi(2)).sqrt();
-                        let wij = weight(r, c.re_lap);
-                        if wij <= 0.0 {
+            // The P = 0 stiffness of `hydrostatic_air` is lagged on the previous pressure; at a
+            // start (or a reset) there is none, so the defect correction is iterated to
+            // convergence within the step instead of leaving a kick at the free surface.
+            let passes = if prm.virtual_air && prm.hydrostatic_air && self.w.pdiv_prev.len() != nf {
+                START_PASSES
+            } else {
+                1
+            };
+            let w = &mut self.w;
+            let (mut pdiv, mut pdens): (Vec<f64>, Vec<f64>) = (Vec::new(), Vec::new());
+            for pass in 0..passes {
+                // assemble Σ_j W (P_i − P_j) = −(λn⁰/2d)·RHS_i (+ ghost hydrostatic constants)
+                {
+                    let scale = c.lambda_lap * c.n0_lap / (2.0 * DIM);
+                    let air = prm.virtual_air;
+                    let hydro_air = prm.hydrostatic_air;
+                    let pprev = &self.particles.p;
+                    let split = prm.split_density_correction;
+                    let (ax, az, nl, links, surf, rho, fx, fz, nd, div) = (
+                        &w.ax, &w.az, &w.nl, &w.links, &w.surface, &w.rho, &w.fx, &w.fz, &w.nd, &w.div,
+                    );
+                    let mat = &mut w.mat;
+                    mat.diag.clear();
+                    mat.start.clear();
+                    mat.col.clear();
+                    mat.val.clear();
+                    mat.start.push(0);
+                    w.rhs.clear();
+                    w.rhs_d.clear();
+                    for i in 0..nf {
+                        if surf[i] {
+                            mat.diag.push(1.0);
+                            w.rhs.push(0.0);
+                            w.rhs_d.push(0.0);
+                            mat.start.push(mat.col.len());
                             continue;
                         }
-                        nlap += wij;
-                        srx += (ax[j] - ax[i]) * wij;
-                        srz += (az[j] - az[i]) * wij;
-                        let rj = if j < nf {
-                            rho[j]
-                        } else {
-                            rho[links[j - nf].src as usize]
-                        };
-                        let wij = wij
-                            * if prm.variable_density_ppe {
-                                2.0 / (rho[i] + rj)
+                        // Eq. 17 divided by ρ_i; with the variable-density form the Laplacian carries
+                        // the pair coefficient 2/(ρ_i+ρ_j) (= 1/ρ for one phase, so Eq. 17 exactly)
+                        // Eq. 17 divided by ρ_i: divergence part here, density part below
+                        let mut b = -scale * (1.0 - prm.gamma) / dt * div[i];
+                        let mut d = 0.0;
+                        let mut nlap = 0.0;
+                        let (mut srx, mut srz) = (0.0, 0.0);
+                        for &j in nl.of(i) {
+                            let j = j as usize;
+                            let r = ((ax[j] - ax[i]).powi(2) + (az[j] - az[i]).powi(2)).sqrt();
+                            let wij = weight(r, c.re_lap);
+                            if wij <= 0.0 {
+                                continue;
+                            }
+                            nlap += wij;
+                            srx += (ax[j] - ax[i]) * wij;
+                            srz += (az[j] - az[i]) * wij;
+                            let rj = if j < nf {
+                                rho[j]
                             } else {
-                                1.0 / rho[i]
+                                rho[links[j - nf].src as usize]
                             };
-                        d += wij;
-                        // A ghost's pressure is its source's plus the hydrostatic offset ρ f·dr
-                        // (the same as in the gradient). The body-force part of u* is not
-                        // mirrored in the ghost velocities (see `gather_velocity`), so the wall
-                        // condition is not counted twice (measured 2.1× hydrostatic when it was).
-                        let (m, cst) = if j < nf {
-                            (j, 0.0)
-                        } else {
-                            let l = &links[j - nf];
-                            let s = l.src as usize;
-                            (s, rho[s] * (fx[s] * l.dr[0] + fz[s] * l.dr[1]))
-                        };
-                        b += wij * cst;
-                        if m == i {
-                            d -= wij; // own ghost: P_i cancels, only the constant remains
-                        } else if !surf[m] {
-                            mat.col.push(m as u32);
-                            mat.val.push(-wij);
+                            let wij = wij
+                                * if prm.variable_density_ppe {
+                                    2.0 / (rho[i] + rj)
+                                } else {
+                                    1.0 / rho[i]
+                                };
+                            d += wij;
+                            // A ghost's pressure is its source's plus the hydrostatic offset ρ f·dr
+                            // (the same as in the gradient). The body-force part of u* is not
+                            // mirrored in the ghost velocities (see `gather_velocity`), so the wall
+                            // condition is not counted twice (measured 2.1× hydrostatic when it was).
+                            let (m, cst) = if j < nf {
+                                (j, 0.0)
+                            } else {
+                                let l = &links[j - nf];
+                                let s = l.src as usize;
+                                (s, rho[s] * (fx[s] * l.dr[0] + fz[s] * l.dr[1]))
+                            };
+                            b += wij * cst;
+                            if m == i {
+                                d -= wij; // own ghost: P_i cancels, only the constant remains
+                            } else if !surf[m] {
+                                mat.col.push(m as u32);
+                                mat.val.push(-wij);
+                            }
                         }
+                        // density-invariance part of Eq. 17 (number density of r_e)
+                        let e = (nd[i] - c.n0) / c.n0;
+                        // a deficit is relaxed only with a full Laplacian support: near a free
+                        // surface it is the truncated support, not spreading (see `compression_only`)
+                        let e = if prm.compression_only && nlap < FULL_SUPPORT * c.n0_lap {
+                            e.max(0.0)
+                        } else {
+                            e
+                        };
+                        let bd = scale * prm.gamma / (dt * dt) * e;
+                        if air && hydro_air {
+                            // the missing part of the support carries the hydrostatic extrapolation
+                            // P_i + ρ_i f·r_ij, with Σ_missing r W = −Σ_present r W: the row is then
+                            // exact for a hydrostatic field on any arrangement. The P = 0 air's
+                            // stiffness is kept for the change of pressure since the last step
+                            // (defect correction lagged by one step; see `Params::hydrostatic_air`).
+                            b -= fx[i] * srx + fz[i] * srz;
+                            let wm = (c.n0_lap - nlap).max(0.0) / rho[i];
+                            d += wm;
+                            b += wm * pprev[i];
+                        } else if air {
+                            // neighbours missing from the Laplacian's support (the air above a free
+                            // surface) count as points at P = 0, so the surface condition acts where
+                            // the liquid ends rather than only at the surface particles
+                            d += (c.n0_lap - nlap).max(0.0) / rho[i];
+                        }
+                        if d <= 0.0 {
+                            // no coupling at all: treat as free surface (isolated particle)
+                            mat.diag.push(1.0);
+                            w.rhs.push(0.0);
+                            w.rhs_d.push(0.0);
+                            mat.col.truncate(mat.start[i]);
+                            mat.val.truncate(mat.start[i]);
+                        } else {
+                            mat.diag.push(d);
+                            w.rhs.push(if split { b } else { b + bd });
+                            w.rhs_d.push(bd);
+                        }
+                        mat.start.push(mat.col.len());
                     }
-                    // density-invariance part of Eq. 17 (number density of r_e)
-                    let e = (nd[i] - c.n0) / c.n0;
-                    // a deficit is relaxed only with a full Laplacian support: near a free
-                    // surface it is the truncated support, not spreading (see `compression_only`)
-                    let e = if prm.compression_only && nlap < FULL_SUPPORT * c.n0_lap {
-                        e.max(0.0)
-                    } else {
-                        e
-                    };
-                    let bd = scale * prm.gamma / (dt * dt) * e;
-                    if air && hydro_air {
-                        // the missing part of the support carries the hydrostatic extrapolation
-                        // P_i + ρ_i f·r_ij, with Σ_missing r W = −Σ_present r W: the row is then
-                        // exact for a hydrostatic field on any arrangement. The P = 0 air's
-                        // stiffness is kept for the change of pressure since the last step
-                        // (defect correction lagged by one step; see `Params::hydrostatic_air`).
-                        b -= fx[i] * srx + fz[i] * srz;
-                        let wm = (c.n0_lap - nlap).max(0.0) / rho[i];
-                        d += wm;
-                        b += wm * pprev[i];
-                    } else if air {
-                        // neighbours missing from the Laplacian's support (the air above a free
-                        // surface) count as points at P = 0, so the surface condition acts where
-                        // the liquid ends rather than only at the surface particles
-                        d += (c.n0_lap - nlap).max(0.0) / rho[i];
-                    }
-                    if d <= 0.0 {
-                        // no coupling at all: treat as free surface (isolated particle)
-                        mat.diag.push(1.0);
-                        w.rhs.push(0.0);
-                        w.rhs_d.push(0.0);
-                        mat.col.truncate(mat.start[i]);
-                        mat.val.truncate(mat.start[i]);
-                    } else {
-                        mat.diag.push(d);
-                        w.rhs.push(if split { b } else { b + bd });
-                        w.rhs_d.push(bd);
-                    }
-                    mat.start.push(mat.col.len());
                 }
-            }
-            let finite = |v: f64| if v.is_finite() { v } else { 0.0 }; // a failed solve must not poison the state
-            w.pnew.clear();
-            w.pnew.extend_from_slice(&w.pdiv_prev);
-            w.pnew.resize(nf, 0.0);
-            for i in 0..nf {
-                if w.surface[i] {
-                    w.pnew[i] = 0.0;
-                }
-            }
-            stats.ppe = self
-                .linear
-                .solve(&w.mat, &w.rhs, &mut w.pnew, prm.ppe_tol, prm.ppe_max_iter);
-            let pdiv: Vec<f64> = w.pnew.iter().map(|&v| finite(v)).collect();
-            let pdens: Vec<f64> = if prm.split_density_correction {
-                let mut pd = w.pdens_prev.clone();
-                pd.resize(nf, 0.0);
+                let finite = |v: f64| if v.is_finite() { v } else { 0.0 }; // a failed solve must not poison the state
+                w.pnew.clear();
+                w.pnew.extend_from_slice(&w.pdiv_prev);
+                w.pnew.resize(nf, 0.0);
                 for i in 0..nf {
                     if w.surface[i] {
-                        pd[i] = 0.0;
+                        w.pnew[i] = 0.0;
                     }
                 }
-                let st = self
+                stats.ppe = self
                     .linear
-                    .solve(&w.mat, &w.rhs_d, &mut pd, prm.ppe_tol, prm.ppe_max_iter);
-                stats.ppe.iterations += st.iterations;
-                stats.ppe.residual = stats.ppe.residual.max(st.residual);
-                stats.ppe.converged &= st.converged;
-                pd.iter().map(|&v| finite(v)).collect()
-            } else {
-                vec![0.0; nf]
-            };
-            for i in 0..nf {
-                let mut p = pdiv[i] + pdens[i];
-                if prm.clamp_negative_pressure && p < 0.0 {
-                    p = 0.0;
+                    .solve(&w.mat, &w.rhs, &mut w.pnew, prm.ppe_tol, prm.ppe_max_iter);
+                pdiv = w.pnew.iter().map(|&v| finite(v)).collect();
+                pdens = if prm.split_density_correction {
+                    let mut pd = w.pdens_prev.clone();
+                    pd.resize(nf, 0.0);
+                    for i in 0..nf {
+                        if w.surface[i] {
+                            pd[i] = 0.0;
+                        }
+                    }
+                    let st = self
+                        .linear
+                        .solve(&w.mat, &w.rhs_d, &mut pd, prm.ppe_tol, prm.ppe_max_iter);
+                    stats.ppe.iterations += st.iterations;
+                    stats.ppe.residual = stats.ppe.residual.max(st.residual);
+                    stats.ppe.converged &= st.converged;
+                    pd.iter().map(|&v| finite(v)).collect()
+                } else {
+                    vec![0.0; nf]
+                };
+                for i in 0..nf {
+                    let mut p = pdiv[i] + pdens[i];
+                    if prm.clamp_negative_pressure && p < 0.0 {
+                        p = 0.0;
+                    }
+                    self.particles.p[i] = p;
                 }
-                self.particles.p[i] = p;
+                if pass + 1 < passes {
+                    w.pdiv_prev.clone_from(&pdiv);
+                }
             }
 
             // ---- stage 3: pressure gradient and correction ----
@@ -1235,6 +1250,9 @@ impl Solver {
         (pairs / 2.0) as usize
     }
 }
+
+/// Passes of the lagged defect correction of `Params::hydrostatic_air` in the first step.
+const START_PASSES: usize = 4;
 
 /// Fraction of n⁰ (Laplacian radius) above which a particle's support counts as full.
 const FULL_SUPPORT: f64 = 0.97;
