@@ -54,6 +54,14 @@ fn band_pressure(case: &Case, z0: f64) -> (f64, f64) {
     (s / n as f64, exact)
 }
 
+/// The standing-wave tank of rows c and the projection checks: 0.6 × 0.4 m, water 0.2 m deep.
+fn water_tank(mut cfg: Config) -> Config {
+    cfg.tank.length = 0.6;
+    cfg.tank.height = 0.4;
+    layers(&mut cfg, &["water"], &[1000.0], &[1e-3], &[0.2], &[0.0]);
+    cfg
+}
+
 fn run_hydrostatic(mut cfg: Config, seconds: f64) {
     let dx = cfg.solver.dx;
     cfg.probes.names = (0..5).map(|k| format!("p{k}")).collect();
@@ -134,10 +142,7 @@ fn a1_hydrostatic_one_layer() {
 /// Tank 0.6 m, water 0.2 m deep, dx = 0.01 m, amplitude 0.01 m, 4 periods.
 #[test]
 fn c_standing_wave_frequency() {
-    let mut cfg = molin(0.01, 0.002);
-    cfg.tank.length = 0.6;
-    cfg.tank.height = 0.4;
-    layers(&mut cfg, &["water"], &[1000.0], &[1e-3], &[0.2], &[0.0]);
+    let mut cfg = water_tank(molin(0.01, 0.002));
     cfg.initial.mode = 1;
     cfg.initial.branch = "free_surface".into();
     cfg.initial.amplitude = 0.01;
@@ -424,10 +429,8 @@ fn default_projection_keeps_a_divergence_free_field() {
     one_step_projection(molin(0.01, 0.002));
 }
 
-fn one_step_projection(mut cfg: Config) {
-    cfg.tank.length = 0.6;
-    cfg.tank.height = 0.4;
-    layers(&mut cfg, &["water"], &[1000.0], &[1e-3], &[0.2], &[0.0]);
+fn one_step_projection(cfg: Config) {
+    let cfg = water_tank(cfg);
     let (len, h, scale) = (0.6, 0.2, 0.1);
     let k = std::f64::consts::PI / len;
     let mut case = Case::new(&cfg).unwrap();
@@ -479,10 +482,7 @@ fn one_step_projection(mut cfg: Config) {
 /// pushed the surface row up.
 #[test]
 fn hydrostatic_air_keeps_the_surface_row_in_equilibrium() {
-    let mut cfg = molin(0.01, 0.002);
-    cfg.tank.length = 0.6;
-    cfg.tank.height = 0.4;
-    layers(&mut cfg, &["water"], &[1000.0], &[1e-3], &[0.2], &[0.0]);
+    let cfg = water_tank(molin(0.01, 0.002));
     let mut case = Case::new(&cfg).unwrap();
     let kin = case.motion.kinematics(0.0);
     // the P = 0 stiffness is lagged on the previous pressure, which starts at 0
