@@ -7,8 +7,9 @@ fn main() {
     let cfg = Config::from_yaml_str(&text).unwrap();
     let dur: f64 = a.get(2).map(|s| s.parse().unwrap()).unwrap_or(5.0);
     let mut case = Case::new(&cfg).unwrap();
-    let mut next = 0.0;
+    let mut next: f64 = std::env::var("FROM").ok().and_then(|s| s.parse().ok()).unwrap_or(0.0);
     let mut pe0 = 0.0f64;
+    let mut cz0: Vec<f64> = Vec::new();
     let mut its = 0usize;
     let mut steps = 0usize;
     while case.solver.t < dur {
@@ -51,6 +52,21 @@ fn main() {
                 pe0 = pe;
             }
             print!("E {:9.3e} ", (ke + pe - pe0) / p.len() as f64);
+            let mut cz = [0.0f64; 4];
+            let mut cn = [0.0f64; 4];
+            for i in 0..p.len() {
+                cz[p.phase[i] as usize] += p.z[i];
+                cn[p.phase[i] as usize] += 1.0;
+            }
+            if cz0.is_empty() {
+                cz0 = (0..4).map(|k| cz[k] / cn[k].max(1.0)).collect();
+            }
+            print!("dz/mm ");
+            for k in 0..4 {
+                if cn[k] > 0.0 {
+                    print!("{:6.2} ", 1e3 * (cz[k] / cn[k] - cz0[k]));
+                }
+            }
             let s = case.solver.surface_flags();
             println!(
                 "t {:6.2} ke/N {:9.3e} vmax {:7.4} at ({:.3},{:.3}) ph {} surf {} nsurf {} it {:.1} coll {}",

@@ -42,6 +42,12 @@ pub fn params(cfg: &Config) -> Params {
         artificial_viscosity: s.artificial_viscosity,
         compression_only: s.density_compression_only,
         volume_weights: s.volume_weights,
+        density_kernel: if s.density_kernel == "mps" {
+            crate::mps::DensityKernel::Mps
+        } else {
+            crate::mps::DensityKernel::Wendland
+        },
+        re_density: s.re_density,
         projection: if s.projection == "paper" {
             crate::mps::Projection::Paper
         } else {

@@ -195,6 +195,13 @@ pub struct SolverConfig {
     /// divergence at the free surface, but speeds up thin free-surface flows (dam-break front
     /// 33 % ahead at T = 0.84, see README). Default false (ω = 1).
     pub volume_weights: bool,
+    /// Volume measure of Eq. 17's density term: "wendland" (default; below the free surface a
+    /// Wendland C2 kernel sum of support `re_density`, far less biased by particle disorder
+    /// than the MPS weight) or "mps" (the paper's n of Eq. 6 everywhere; sloshing liquid then
+    /// expands, 1.5 % in 6 s of the Molin roll, measured). Unitless choice.
+    pub density_kernel: String,
+    /// Support of the Wendland volume measure, in dx. Default 3.0, range [2, re_lap].
+    pub re_density: f64,
 }
 impl Default for SolverConfig {
     fn default() -> Self {
@@ -225,6 +232,8 @@ impl Default for SolverConfig {
             projection: "paper".into(),
             density_compression_only: true,
             volume_weights: false,
+            density_kernel: "wendland".into(),
+            re_density: 3.0,
             virtual_air: true,
             hydrostatic_air: true,
             divergence_free_slip: true,
@@ -531,6 +540,14 @@ impl Config {
         if s.projection != "exact" && s.projection != "paper" {
             return Err(err("solver.projection", &s.projection, "\"exact\" or \"paper\""));
         }
+        if s.density_kernel != "wendland" && s.density_kernel != "mps" {
+            return Err(err(
+                "solver.density_kernel",
+                &s.density_kernel,
+                "\"wendland\" or \"mps\"",
+            ));
+        }
+        in_range("solver.re_density", s.re_density, 2.0, s.re_lap, false, "dx")?;
         if !["corrected", "pmin", "symmetric"].contains(&s.gradient.as_str()) {
             return Err(err(
                 "solver.gradient",
@@ -704,5 +721,15 @@ mod tests {
         let y = "slosh_node:\n  ros__parameters:\n    tank: {length: abc}\n";
         let e = Config::from_yaml_str(y).unwrap_err();
         assert_eq!(e.key, "tank.length");
+        let y = "slosh_node:\n  ros__parameters:\n    solver: {density_kernel: gauss}\n";
+        let e = Config::from_yaml_str(y).unwrap_err();
+        assert_eq!(e.key, "solver.density_kernel");
+        assert!(
+            e.to_string().contains("gauss") && e.expected.contains("wendland"),
+            "{e}"
+        );
+        let y = "slosh_node:\n  ros__parameters:\n    solver: {re_density: 5.0}\n";
+        let e = Config::from_yaml_str(y).unwrap_err();
+        assert_eq!(e.key, "solver.re_density");
     }
 }

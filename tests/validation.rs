@@ -194,10 +194,18 @@ fn g_dam_break_front() {
     let tscale = (a / (2.0 * 9.81)).sqrt();
     let kin = case.motion.kinematics(0.0);
     let mut worst: f64 = 0.0;
+    let mut diverged_at = None;
     for (tt, zref) in refs {
-        while case.solver.t < tt * tscale - 1e-12 {
+        while case.solver.t < tt * tscale - 1e-12 && diverged_at.is_none() {
             let dt = (tt * tscale - case.solver.t).min(0.0005);
-            case.solver.step(&kin, dt);
+            if case.solver.step(&kin, dt).diverged {
+                diverged_at = Some(case.solver.t / tscale);
+            }
+        }
+        // a diverged state has particles flying through the tank: no front to measure
+        if let Some(td) = diverged_at {
+            println!("dam break: the solver diverged at T = {td:.2}");
+            break;
         }
         let p = &case.solver.particles;
         // front: the furthest particle within 2 dx of the bottom, plus half a spacing
@@ -214,6 +222,7 @@ fn g_dam_break_front() {
             100.0 * err
         );
     }
+    assert_eq!(diverged_at, None, "solver diverged at T = {diverged_at:?}");
     assert!(worst < 0.10, "worst front error {:.1} %", 100.0 * worst);
 }
 

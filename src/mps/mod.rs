@@ -156,6 +156,29 @@ pub struct Params {
     /// with the weights). Default off: a thin front of surface particles then barely enters
     /// the constraints and runs ahead (dam break 33 % ahead of Martin & Moyce at T = 0.84).
     pub volume_weights: bool,
+    /// Volume measure of Eq. 17's density-invariance term (see [`DensityKernel`]). Default
+    /// Wendland.
+    pub density_kernel: DensityKernel,
+    /// Support of the Wendland volume measure, in units of dx (default 3.0, range
+    /// [2, `re_lap`]: the neighbour list reaches `re_lap`).
+    pub re_density: f64,
+}
+
+/// Which number density Eq. 17's density-invariance term relaxes toward n⁰.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DensityKernel {
+    /// The paper: Eq. 6's n with the MPS weight at r_e.
+    Mps,
+    /// Outside the paper: below the free surface (no surface particle within `re_density`)
+    /// the sum of a Wendland C2 kernel of support `re_density` (ghosts included) against its
+    /// lattice value, and there a deficit is relaxed too; near the surface the paper's n as
+    /// with `Mps`. Why: the MPS weight is convex, so a disordered arrangement at the right
+    /// volume reads as compressed; relaxing it let sloshing liquid expand until its disorder
+    /// bias cancelled. The three-layer Molin roll had expanded 1.5 % by 6 s while the MPS n
+    /// read 0.999 n⁰ and the Wendland sum 0.984 (particle count 0.985 of the lattice's),
+    /// measured; with this measure the layers' centroids moved < 0.6 mm in 8 s (11.5 mm by 7 s
+    /// with `Mps`).
+    Wendland,
 }
 
 impl Default for Params {
@@ -184,6 +207,8 @@ impl Default for Params {
             projection: Projection::Paper,
             compression_only: true,
             volume_weights: false,
+            density_kernel: DensityKernel::Wendland,
+            re_density: 3.0,
             variable_density_ppe: true,
             gradient: Gradient::Corrected,
             divergence_speed: 20.0,
@@ -303,6 +328,9 @@ pub struct Constants {
     pub lambda_lap: f64,
     /// |F⁰| (Eq. 19)
     pub f0: f64,
+    /// lattice value of the Wendland volume measure and its support (m)
+    pub n0_w: f64,
+    pub re_w: f64,
     /// radii in m
     pub re: f64,
     pub re_lap: f64,
@@ -369,11 +397,14 @@ impl Solver {
         let (n0, _) = kernel::lattice_constants(l0, params.re * l0);
         let (n0_lap, lambda_lap) = kernel::lattice_constants(l0, params.re_lap * l0);
         let f0 = kernel::surface_asymmetry(l0, params.re * l0);
+        let re_w = params.re_density * l0;
         let consts = Constants {
             n0,
             n0_lap,
             lambda_lap,
             f0,
+            n0_w: kernel::lattice_sum(l0, re_w, |r| kernel::wendland(r, re_w)),
+            re_w,
             re: params.re * l0,
             re_lap: params.re_lap * l0,
             rs: params.rs * l0,
@@ -741,6 +772,7 @@ impl Solver {
                     let hydro_air = prm.hydrostatic_air;
                     let pprev = &self.particles.p;
                     let split = prm.split_density_correction;
+                    let wendland = prm.density_kernel == DensityKernel::Wendland;
                     let (ax, az, nl, links, surf, rho, fx, fz, nd, div) = (
                         &w.ax, &w.az, &w.nl, &w.links, &w.surface, &w.rho, &w.fx, &w.fz, &w.nd, &w.div,
                     );
@@ -767,9 +799,15 @@ impl Solver {
                         let mut d = 0.0;
                         let mut nlap = 0.0;
                         let (mut srx, mut srz) = (0.0, 0.0);
+                        let (mut nw, mut near_surface) = (0.0, false);
                         for &j in nl.of(i) {
                             let j = j as usize;
                             let r = ((ax[j] - ax[i]).powi(2) + (az[j] - az[i]).powi(2)).sqrt();
+                            if wendland && r < c.re_w {
+                                nw += kernel::wendland(r, c.re_w);
+                                let m = if j < nf { j } else { links[j - nf].src as usize };
+                                near_surface |= surf[m];
+                            }
                             let wij = weight(r, c.re_lap);
                             if wij <= 0.0 {
                                 continue;
@@ -808,15 +846,21 @@ impl Solver {
                                 mat.val.push(-wij);
                             }
                         }
-                        // density-invariance part of Eq. 17 (number density of r_e)
-                        let e = (nd[i] - c.n0) / c.n0;
+                        // density-invariance part of Eq. 17 (number density of r_e, or the
+                        // Wendland volume measure away from the free surface: `DensityKernel`)
+                        let e = if wendland && !near_surface {
+                            (nw - c.n0_w) / c.n0_w
+                        } else {
+                            (nd[i] - c.n0) / c.n0
+                        };
                         // a deficit is relaxed only with a full Laplacian support: near a free
                         // surface it is the truncated support, not spreading (see `compression_only`)
-                        let e = if prm.compression_only && nlap < FULL_SUPPORT * c.n0_lap {
-                            e.max(0.0)
-                        } else {
-                            e
-                        };
+                        let e =
+                            if prm.compression_only && nlap < FULL_SUPPORT * c.n0_lap && !(wendland && !near_surface) {
+                                e.max(0.0)
+                            } else {
+                                e
+                            };
                         let bd = scale * prm.gamma / (dt * dt) * e;
                         if air && hydro_air {
                             // the missing part of the support carries the hydrostatic extrapolation

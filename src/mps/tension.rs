@@ -65,12 +65,15 @@ mod tests {
     use super::*;
     use crate::mps::kernel::gauss;
 
-    /// Colour of a disc of radius R = 25 l0 on a lattice: the mean κ over the particles of the
-    /// outermost inner ring is 1/R within 10 %, and every force points inward. (At a single
-    /// particle the staircase of a lattice disc can look straight over the kernel support, so
-    /// only the ring average is a fair check; its sign says the mean force points inward.)
+    /// Colour of a disc of radius R = 25 l0 on a lattice, seen from the particles inside it (as
+    /// the solver sees it from one phase). The pressure jump that the force σκ∇f builds across
+    /// the interface is set by the |∇f|-weighted mean curvature, Σ κ|∇f| / Σ |∇f| (by the coarea
+    /// formula, ≈ 1/R for any smoothed disc), so that is what is checked: within 10 % of 1/R,
+    /// and the force must point inward on average. (A plain average over the outermost ring is
+    /// biased by the lattice staircase: the ring's particles sit at its convex corners; it is
+    /// printed for reference.)
     #[test]
-    #[ignore = "fails: measured mean κR = 1.56 (R = 25 l0, r_s = 4 l0), 2.17 at R = 50 l0, 1.17 with r_s = 6 l0; expected 1 ± 0.1"]
+    #[ignore = "fails: measured weighted mean κR = 1.59 at r_s = 4 l0 (1.22 at 5 l0, 1.10 at 6 l0, 1.07 at 8 l0); expected 1 ± 0.1"]
     fn curvature_of_a_disc() {
         let l0: f64 = 0.002;
         let rad: f64 = 0.05;
@@ -81,11 +84,9 @@ mod tests {
             .flat_map(|i| (-m..=m).map(move |j| (i as f64 * l0, j as f64 * l0)))
             .collect();
         let inside = |x: f64, z: f64| (x * x + z * z).sqrt() < rad;
-        let (mut sum, mut n) = (0.0, 0);
-        for &(px, pz) in pts
-            .iter()
-            .filter(|p| inside(p.0, p.1) && (p.0 * p.0 + p.1 * p.1).sqrt() > rad - l0)
-        {
+        let (mut ring, mut n_ring) = (0.0, 0);
+        let (mut kw, mut wsum) = (0.0, 0.0);
+        for &(px, pz) in pts.iter().filter(|p| inside(p.0, p.1)) {
             let (mut num, mut den) = (Moments::default(), Moments::default());
             for &(x, z) in &pts {
                 let (xi, ze) = (px - x, pz - z);
@@ -99,16 +100,23 @@ mod tests {
                 }
             }
             let q = quotient(&num, &den);
-            let k = curvature(&q, 1e-6).unwrap();
+            let Some(k) = curvature(&q, 0.2 / rs) else { continue };
             // colour 1 outside, so ∇f points outward; σκ∇f points to the centre when κ∇f·r < 0:
             // the signed curvature below is positive for an inward force
-            sum += -k * (q[1] * px + q[2] * pz).signum();
-            n += 1;
+            let ks = -k * (q[1] * px + q[2] * pz).signum();
+            let g = q[1].hypot(q[2]);
+            kw += ks * g;
+            wsum += g;
+            if (px * px + pz * pz).sqrt() > rad - l0 {
+                ring += ks;
+                n_ring += 1;
+            }
         }
-        let kr = sum / n as f64 * rad;
-        assert!(
-            n > 50 && (kr - 1.0).abs() < 0.1,
-            "mean kappa R = {kr} over {n} particles"
+        let kr = kw / wsum * rad;
+        println!(
+            "disc: |grad f|-weighted mean kappa R = {kr:.3}; plain mean over the outer ring {:.3} ({n_ring} particles)",
+            ring / n_ring as f64 * rad
         );
+        assert!((kr - 1.0).abs() < 0.1, "weighted mean kappa R = {kr}");
     }
 }
