@@ -364,6 +364,9 @@ struct Work {
     links: Vec<GhostLink>,
     grid: CellGrid,
     nl: NeighbourList,
+    /// `nl` restricted to r_e: the loops whose kernels vanish beyond r_e (number density,
+    /// divergence, gradient, density smoothing, surface test, shifting, spring, collisions)
+    nls: NeighbourList,
     /// per fluid particle
     rho: Vec<f64>,
     fx: Vec<f64>,
@@ -504,6 +507,7 @@ impl Solver {
         let g = &self.geom;
         let bounds = [-rmax, g.length + rmax, -rmax, g.height + rmax];
         neighbours::build(&mut w.grid, &mut w.nl, &w.ax, &w.az, nf, rmax, bounds);
+        neighbours::restrict(&w.nl, &w.ax, &w.az, self.consts.re, &mut w.nls);
     }
 
     /// Fills ghost velocities from the fluid velocities (Eq. 20: −u for mirrors). With
@@ -561,7 +565,7 @@ impl Solver {
         let c = self.consts;
         let prm = &self.params;
         let nf = self.particles.len();
-        let (ax, az, nl, rho) = (&w.ax, &w.az, &w.nl, &w.rho);
+        let (ax, az, nl, rho) = (&w.ax, &w.az, &w.nls, &w.rho);
         // density of every point (ghosts take their source's) for the pairwise 1/ρ
         let mut arho: Vec<f64> = rho.clone();
         arho.extend(w.links.iter().map(|l| rho[l.src as usize]));
@@ -614,7 +618,7 @@ impl Solver {
         w.acc.resize(nf, [0.0; 2]);
         let phases = &self.phases;
         {
-            let (ax, az, aph, nl) = (&w.ax, &w.az, &w.aphase, &w.nl);
+            let (ax, az, aph, nl) = (&w.ax, &w.az, &w.aphase, &w.nls);
             let w0v = weight(0.0, c.re);
             par::fill(&mut w.rho, |i| {
                 let own = phases[aph[i] as usize].density;
@@ -717,7 +721,7 @@ impl Solver {
         w.surface.resize(nf, false);
         w.div.resize(nf, 0.0);
         {
-            let (ax, az, au, aw, nl) = (&w.ax, &w.az, &w.au, &w.aw, &w.nl);
+            let (ax, az, au, aw, nl) = (&w.ax, &w.az, &w.au, &w.aw, &w.nls);
             let det = &*self.detector;
             let mut tmp: Vec<(f64, bool, f64)> = vec![(0.0, false, 0.0); nf];
             par::fill(&mut tmp, |i| {
@@ -1142,7 +1146,7 @@ impl Solver {
         let l0 = self.params.dx;
         let c = self.consts;
         let beta = self.params.shifting;
-        let (ax, az, nl, surf) = (&self.w.ax, &self.w.az, &self.w.nl, &self.w.surface);
+        let (ax, az, nl, surf) = (&self.w.ax, &self.w.az, &self.w.nls, &self.w.surface);
         let mut d: Vec<[f64; 2]> = vec![[0.0; 2]; nf];
         par::fill(&mut d, |i| {
             let (mut gx, mut gz) = (0.0, 0.0);
@@ -1195,7 +1199,7 @@ impl Solver {
         let g = &self.geom;
         let p = &self.particles;
         let phases = &self.phases;
-        let nl = &self.w.nl;
+        let nl = &self.w.nls;
         let mut dv: Vec<[f64; 2]> = vec![[0.0; 2]; nf];
         let coef = DIM / c.n0;
         par::fill(&mut dv, |i| {
@@ -1253,7 +1257,7 @@ impl Solver {
         let e = self.params.collision_restitution;
         let p = &self.particles;
         let phases = &self.phases;
-        let nl = &self.w.nl;
+        let nl = &self.w.nls;
         let mut dv: Vec<[f64; 3]> = vec![[0.0; 3]; nf];
         par::fill(&mut dv, |i| {
             let mi = phases[p.phase[i] as usize].density;

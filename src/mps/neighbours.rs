@@ -170,6 +170,44 @@ pub fn build(
     });
 }
 
+/// `short` = the rows of `long` restricted to the pairs with `√(dx² + dz²) < radius`, in the
+/// same order (so a sum over `short` of terms that vanish beyond `radius` is bit-identical to
+/// the same sum over `long`). Computed with the expression the kernels use for r.
+pub fn restrict(long: &NeighbourList, x: &[f64], z: &[f64], radius: f64, short: &mut NeighbourList) {
+    let rows = long.rows();
+    let keep = |i: usize, j: u32| {
+        let j = j as usize;
+        let (dx, dz) = (x[j] - x[i], z[j] - z[i]);
+        (dx * dx + dz * dz).sqrt() < radius
+    };
+    let mut counts = vec![0usize; rows];
+    par::fill(&mut counts, |i| long.of(i).iter().filter(|&&j| keep(i, j)).count());
+    short.start.clear();
+    short.start.reserve(rows + 1);
+    short.start.push(0);
+    let mut acc = 0;
+    for c in &counts {
+        acc += c;
+        short.start.push(acc);
+    }
+    short.idx.clear();
+    short.idx.resize(acc, 0);
+    short.radius = radius;
+    let mut slices: Vec<&mut [u32]> = Vec::with_capacity(rows);
+    let mut rest: &mut [u32] = &mut short.idx;
+    for c in &counts {
+        let (head, tail) = rest.split_at_mut(*c);
+        slices.push(head);
+        rest = tail;
+    }
+    let mut done = vec![(); rows];
+    par::for_each2(&mut slices, &mut done, |i, row, _| {
+        for (o, &j) in row.iter_mut().zip(long.of(i).iter().filter(|&&j| keep(i, j))) {
+            *o = j;
+        }
+    });
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -203,6 +241,17 @@ mod tests {
                 let outer = brute(&x, &z, i, r * (1.0 + 1e-4));
                 for j in &inner { prop_assert!(got.contains(j)); }
                 for j in &got { prop_assert!(outer.contains(j)); }
+            }
+            // the restricted list: the long rows' pairs within r/2, in the long rows' order
+            let mut s = NeighbourList::default();
+            restrict(&l, &x, &z, 0.5 * r, &mut s);
+            for i in 0..rows {
+                let want: Vec<u32> = l.of(i).iter().copied()
+                    .filter(|&j| ((x[j as usize] - x[i]).powi(2) + (z[j as usize] - z[i]).powi(2)).sqrt() < 0.5 * r)
+                    .collect();
+                prop_assert_eq!(s.of(i), &want[..]);
+                let inner = brute(&x, &z, i, 0.5 * r * (1.0 - 1e-4));
+                for j in &inner { prop_assert!(s.of(i).contains(j)); }
             }
         }
     }

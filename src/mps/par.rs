@@ -30,6 +30,49 @@ pub fn for_each2<A: Send, B: Send, F: Fn(usize, &mut A, &mut B) + Sync + Send>(a
         .for_each(|(i, (x, y))| f(i, x, y));
 }
 
+/// Fills `out` chunk by chunk, `f(offset, chunk)` returning a partial sum; returns the sum of
+/// the partials in chunk order (deterministic, as [`sum`]). Fuses a fill with a reduction.
+pub fn fill_sum<F: Fn(usize, &mut [f64]) -> f64 + Sync + Send>(out: &mut [f64], f: F) -> f64 {
+    #[cfg(feature = "parallel")]
+    let parts: Vec<f64> = out
+        .par_chunks_mut(CHUNK)
+        .enumerate()
+        .map(|(c, o)| f(c * CHUNK, o))
+        .collect();
+    #[cfg(not(feature = "parallel"))]
+    let parts: Vec<f64> = out
+        .chunks_mut(CHUNK)
+        .enumerate()
+        .map(|(c, o)| f(c * CHUNK, o))
+        .collect();
+    parts.iter().sum()
+}
+
+/// Updates three equal-length slices chunk by chunk, `f(offset, a, b, c)` returning two
+/// partial sums; returns both sums of the partials in chunk order (deterministic).
+pub fn update3_sum2<F>(a: &mut [f64], b: &mut [f64], c: &mut [f64], f: F) -> [f64; 2]
+where
+    F: Fn(usize, &mut [f64], &mut [f64], &mut [f64]) -> [f64; 2] + Sync + Send,
+{
+    #[cfg(feature = "parallel")]
+    let parts: Vec<[f64; 2]> = a
+        .par_chunks_mut(CHUNK)
+        .zip(b.par_chunks_mut(CHUNK))
+        .zip(c.par_chunks_mut(CHUNK))
+        .enumerate()
+        .map(|(k, ((a, b), c))| f(k * CHUNK, a, b, c))
+        .collect();
+    #[cfg(not(feature = "parallel"))]
+    let parts: Vec<[f64; 2]> = a
+        .chunks_mut(CHUNK)
+        .zip(b.chunks_mut(CHUNK))
+        .zip(c.chunks_mut(CHUNK))
+        .enumerate()
+        .map(|(k, ((a, b), c))| f(k * CHUNK, a, b, c))
+        .collect();
+    [parts.iter().map(|p| p[0]).sum(), parts.iter().map(|p| p[1]).sum()]
+}
+
 /// Deterministic sum of `f(i)` for i in 0..n.
 pub fn sum<F: Fn(usize) -> f64 + Sync + Send>(n: usize, f: F) -> f64 {
     let chunks = n.div_ceil(CHUNK);

@@ -23,6 +23,11 @@ pub trait Operator: Sync {
     fn matvec(&self, x: &[f64], y: &mut [f64]);
     /// The diagonal of A (for the Jacobi preconditioner).
     fn diagonal(&self) -> Vec<f64>;
+    /// y = A x, returning x·y (fused where the operator can; same sum order as `par::sum`).
+    fn matvec_dot(&self, x: &[f64], y: &mut [f64]) -> f64 {
+        self.matvec(x, y);
+        par::sum(x.len(), |i| x[i] * y[i])
+    }
 }
 
 impl Operator for SparseSym {
@@ -35,6 +40,18 @@ impl Operator for SparseSym {
     fn diagonal(&self) -> Vec<f64> {
         self.diag.clone()
     }
+    fn matvec_dot(&self, x: &[f64], y: &mut [f64]) -> f64 {
+        par::fill_sum(y, |off, yc| {
+            let mut s = 0.0;
+            for (k, yk) in yc.iter_mut().enumerate() {
+                let i = off + k;
+                let v = self.row_dot(i, x);
+                *yk = v;
+                s += x[i] * v;
+            }
+            s
+        })
+    }
 }
 
 impl SparseSym {
@@ -42,15 +59,20 @@ impl SparseSym {
         self.diag.len()
     }
 
+    /// (A x)_i
+    #[inline(always)]
+    fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
+        let mut s = self.diag[i] * x[i];
+        let (lo, hi) = (self.start[i], self.start[i + 1]);
+        for (v, &c) in self.val[lo..hi].iter().zip(&self.col[lo..hi]) {
+            s += v * x[c as usize];
+        }
+        s
+    }
+
     /// y = A x
     pub fn matvec(&self, x: &[f64], y: &mut [f64]) {
-        par::fill(y, |i| {
-            let mut s = self.diag[i] * x[i];
-            for k in self.start[i]..self.start[i + 1] {
-                s += self.val[k] * x[self.col[k] as usize];
-            }
-            s
-        });
+        par::fill(y, |i| self.row_dot(i, x));
     }
 }
 
@@ -118,28 +140,32 @@ impl LinearSolver for JacobiCg {
         let mut rz = par::sum(n, |i| self.r[i] * self.z[i]);
         while it < max_iter {
             it += 1;
-            a.matvec(&self.p, &mut self.q);
-            let pq = par::sum(n, |i| self.p[i] * self.q[i]);
+            // three passes per iteration: q = A p with p·q; the x, r, z updates with |r|² and
+            // r·z; the new direction
+            let pq = a.matvec_dot(&self.p, &mut self.q);
             if pq <= 0.0 || !pq.is_finite() {
                 break; // lost positive definiteness (should not happen); keep the best x
             }
             let alpha = rz / pq;
-            {
-                let (p, q) = (&self.p, &self.q);
-                par::for_each2(x, &mut self.r, |i, xi, ri| {
-                    *xi += alpha * p[i];
-                    *ri -= alpha * q[i];
-                });
-            }
-            rnorm = par::sum(n, |i| self.r[i] * self.r[i]).sqrt();
+            let [rr, rz_new] = {
+                let (p, q, d) = (&self.p, &self.q, &self.inv_d);
+                par::update3_sum2(x, &mut self.r, &mut self.z, |off, xc, rc, zc| {
+                    let (mut rr, mut rz) = (0.0, 0.0);
+                    for k in 0..xc.len() {
+                        let i = off + k;
+                        xc[k] += alpha * p[i];
+                        rc[k] -= alpha * q[i];
+                        zc[k] = rc[k] * d[i];
+                        rr += rc[k] * rc[k];
+                        rz += rc[k] * zc[k];
+                    }
+                    [rr, rz]
+                })
+            };
+            rnorm = rr.sqrt();
             if rnorm / bnorm <= rel_tol {
                 break;
             }
-            {
-                let (r, d) = (&self.r, &self.inv_d);
-                par::fill(&mut self.z, |i| r[i] * d[i]);
-            }
-            let rz_new = par::sum(n, |i| self.r[i] * self.z[i]);
             let beta = rz_new / rz;
             rz = rz_new;
             par::for_each2(&mut self.p, &mut self.z, |_, pi, zi| *pi = *zi + beta * *pi);
