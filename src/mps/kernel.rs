@@ -145,7 +145,7 @@ mod tests {
     /// (In the sloshing Molin roll's own arrangement at 6 s the Wendland sum read 0.984 against
     /// a particle count of 0.985 of the lattice's, and the MPS n 0.999.)
     #[test]
-    fn wendland_sum_is_unbiased_on_a_disordered_lattice() {
+    fn wendland_sum_is_less_biased_by_disorder() {
         let (l0, m) = (1.0, 60usize);
         let mut seed: u64 = 12345;
         let mut rnd = || {

@@ -367,6 +367,8 @@ struct Work {
     /// `nl` restricted to r_e: the loops whose kernels vanish beyond r_e (number density,
     /// divergence, gradient, density smoothing, surface test, shifting, spring, collisions)
     nls: NeighbourList,
+    /// per-row scratch of the parallel PPE assembly
+    scratch: Vec<(u32, f64)>,
     /// per fluid particle
     rho: Vec<f64>,
     fx: Vec<f64>,
@@ -780,22 +782,25 @@ impl Solver {
                     let (ax, az, nl, links, surf, rho, fx, fz, nd, div) = (
                         &w.ax, &w.az, &w.nl, &w.links, &w.surface, &w.rho, &w.fx, &w.fz, &w.nd, &w.div,
                     );
-                    let mat = &mut w.mat;
-                    mat.diag.clear();
-                    mat.start.clear();
-                    mat.col.clear();
-                    mat.val.clear();
-                    mat.start.push(0);
-                    w.rhs.clear();
-                    w.rhs_d.clear();
+                    // rows are assembled in parallel into per-row scratch slices (a row has at
+                    // most as many entries as neighbours), then compacted in row order
+                    w.scratch.clear();
+                    w.scratch.resize(nl.idx.len(), (0, 0.0));
+                    let mut slices: Vec<&mut [(u32, f64)]> = Vec::with_capacity(nf);
+                    let mut rest: &mut [(u32, f64)] = &mut w.scratch;
                     for i in 0..nf {
+                        let (head, tail) = rest.split_at_mut(nl.start[i + 1] - nl.start[i]);
+                        slices.push(head);
+                        rest = tail;
+                    }
+                    // per row: (diagonal, right-hand side, its density part, entries used)
+                    let mut rows: Vec<(f64, f64, f64, usize)> = vec![(1.0, 0.0, 0.0, 0); nf];
+                    par::for_each2(&mut slices, &mut rows, |i, row, out| {
                         if surf[i] {
-                            mat.diag.push(1.0);
-                            w.rhs.push(0.0);
-                            w.rhs_d.push(0.0);
-                            mat.start.push(mat.col.len());
-                            continue;
+                            *out = (1.0, 0.0, 0.0, 0);
+                            return;
                         }
+                        let mut k = 0;
                         // Eq. 17 divided by ρ_i; with the variable-density form the Laplacian carries
                         // the pair coefficient 2/(ρ_i+ρ_j) (= 1/ρ for one phase, so Eq. 17 exactly)
                         // Eq. 17 divided by ρ_i: divergence part here, density part below
@@ -846,8 +851,8 @@ impl Solver {
                             if m == i {
                                 d -= wij; // own ghost: P_i cancels, only the constant remains
                             } else if !surf[m] {
-                                mat.col.push(m as u32);
-                                mat.val.push(-wij);
+                                row[k] = (m as u32, -wij);
+                                k += 1;
                             }
                         }
                         // density-invariance part of Eq. 17 (number density of r_e, or the
@@ -882,17 +887,28 @@ impl Solver {
                             // the liquid ends rather than only at the surface particles
                             d += (c.n0_lap - nlap).max(0.0) / rho[i];
                         }
-                        if d <= 0.0 {
+                        *out = if d <= 0.0 {
                             // no coupling at all: treat as free surface (isolated particle)
-                            mat.diag.push(1.0);
-                            w.rhs.push(0.0);
-                            w.rhs_d.push(0.0);
-                            mat.col.truncate(mat.start[i]);
-                            mat.val.truncate(mat.start[i]);
+                            (1.0, 0.0, 0.0, 0)
                         } else {
-                            mat.diag.push(d);
-                            w.rhs.push(if split { b } else { b + bd });
-                            w.rhs_d.push(bd);
+                            (d, if split { b } else { b + bd }, bd, k)
+                        };
+                    });
+                    let mat = &mut w.mat;
+                    mat.diag.clear();
+                    mat.start.clear();
+                    mat.col.clear();
+                    mat.val.clear();
+                    mat.start.push(0);
+                    w.rhs.clear();
+                    w.rhs_d.clear();
+                    for (i, &(d, r, rd, k)) in rows.iter().enumerate() {
+                        mat.diag.push(d);
+                        w.rhs.push(r);
+                        w.rhs_d.push(rd);
+                        for &(cidx, v) in &slices[i][..k] {
+                            mat.col.push(cidx);
+                            mat.val.push(v);
                         }
                         mat.start.push(mat.col.len());
                     }
