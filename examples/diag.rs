@@ -33,6 +33,25 @@ fn main() {
                 std::fs::write("/tmp/dump.csv", o).unwrap();
             }
         }
+        if let Ok(k) = std::env::var("TRACK") {
+            let k: usize = k.parse().unwrap();
+            let from: f64 = std::env::var("FROM").ok().and_then(|s| s.parse().ok()).unwrap_or(0.0);
+            if case.solver.t >= from {
+                let p = &case.solver.particles;
+                println!(
+                    "TR t {:.3} x {:.3} z {:.3} u {:.4} w {:.4} p {:.1} surf {} it {} coll {}",
+                    case.solver.t,
+                    p.x[k] / cfg.solver.dx,
+                    p.z[k] / cfg.solver.dx,
+                    p.u[k],
+                    p.w[k],
+                    p.p[k],
+                    case.solver.surface_flags()[k] as u8,
+                    st.ppe.iterations,
+                    st.collisions
+                );
+            }
+        }
         if case.solver.t >= next || st.diverged {
             let p = &case.solver.particles;
             let mut ke = 0.0;
@@ -69,10 +88,11 @@ fn main() {
             }
             let s = case.solver.surface_flags();
             println!(
-                "t {:6.2} ke/N {:9.3e} vmax {:7.4} at ({:.3},{:.3}) ph {} surf {} nsurf {} it {:.1} coll {}",
+                "t {:6.2} ke/N {:9.3e} vmax {:7.4} #{} at ({:.3},{:.3}) ph {} surf {} nsurf {} it {:.1} coll {}",
                 case.solver.t,
                 ke / p.len() as f64,
                 vmax.sqrt(),
+                imax,
                 p.x[imax],
                 p.z[imax],
                 p.phase[imax],

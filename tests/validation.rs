@@ -165,7 +165,7 @@ fn c_standing_wave_frequency() {
 /// Row g: dam break of a water column a × 2a (a = 0.1 m, dx = a/20), front position against
 /// Martin & Moyce (1952) within 10 % for T = t√(2g/a) ≤ 2.5.
 #[test]
-#[ignore = "fails: measured front error 0.7 % at T = 0.41, then the front runs ahead: 19.1 % at 0.84, 26.1 % at 1.19, 51.2 % at 1.43, 139 % at 1.63 (splashing particles)"]
+#[ignore = "fails: measured front error 0.7 % at T = 0.41, 19.1 % at 0.84, then the solver diverges at T = 1.05 (front particles squeezed to 0.2 dx from the bottom reach 31 kPa)"]
 fn g_dam_break_front() {
     let a = 0.1;
     let mut cfg = molin(a / 20.0, 0.0005);
@@ -230,7 +230,7 @@ fn g_dam_break_front() {
 /// interface heights at both walls within 0.3 dx of exact; load force within 2 % of the
 /// weight; moment within 3 % of the exact one.
 #[test]
-#[ignore = "fails: measured — the solver diverges at 1.67 s (three layers, tilted gravity)"]
+#[ignore = "fails: measured — the solver diverges at 1.41 s (three layers, tilted gravity)"]
 fn b_static_tilt() {
     let dx = 0.02;
     let mut cfg = molin(dx, 0.002);
@@ -276,7 +276,7 @@ fn b_static_tilt() {
 /// Row d: the Molin tank started in the n = 1 in-phase internal mode (amplitude 0.02 m) at
 /// dx = 0.02 m: frequency within 3 % of `modes` (1.830 rad/s).
 #[test]
-#[ignore = "fails: measured — the solver diverges at 5.61 s (in-phase internal mode, 0.02 m)"]
+#[ignore = "fails: measured — the solver diverges at 7.03 s (in-phase internal mode, 0.02 m)"]
 fn d_molin_in_phase_mode() {
     let mut cfg = molin(0.02, 0.002);
     cfg.initial.mode = 1;
@@ -353,7 +353,7 @@ fn e_two_phase_channel_flow() {
 /// σ = 1 N/m, dx = 0.004 m, 1 s: the pressure jump between the patch core and the
 /// surrounding liquid is within 15 % of σ/R, R = side/√π (the circle of equal area).
 #[test]
-#[ignore = "fails: measured — the solver diverges at 0.15 s"]
+#[ignore = "fails: measured — the solver diverges at 0.13 s"]
 fn f_ccsf_pressure_jump() {
     let dx = 0.004;
     let mut cfg = molin(dx, 5e-4);
