@@ -786,13 +786,7 @@ impl Solver {
                     // most as many entries as neighbours), then compacted in row order
                     w.scratch.clear();
                     w.scratch.resize(nl.idx.len(), (0, 0.0));
-                    let mut slices: Vec<&mut [(u32, f64)]> = Vec::with_capacity(nf);
-                    let mut rest: &mut [(u32, f64)] = &mut w.scratch;
-                    for i in 0..nf {
-                        let (head, tail) = rest.split_at_mut(nl.start[i + 1] - nl.start[i]);
-                        slices.push(head);
-                        rest = tail;
-                    }
+                    let mut slices = neighbours::split_rows(&mut w.scratch, &nl.start);
                     // per row: (diagonal, right-hand side, its density part, entries used)
                     let mut rows: Vec<(f64, f64, f64, usize)> = vec![(1.0, 0.0, 0.0, 0); nf];
                     par::for_each2(&mut slices, &mut rows, |i, row, out| {
@@ -857,19 +851,19 @@ impl Solver {
                         }
                         // density-invariance part of Eq. 17 (number density of r_e, or the
                         // Wendland volume measure away from the free surface: `DensityKernel`)
-                        let e = if wendland && !near_surface {
+                        let deep = wendland && !near_surface;
+                        let e = if deep {
                             (nw - c.n0_w) / c.n0_w
                         } else {
                             (nd[i] - c.n0) / c.n0
                         };
                         // a deficit is relaxed only with a full Laplacian support: near a free
                         // surface it is the truncated support, not spreading (see `compression_only`)
-                        let e =
-                            if prm.compression_only && nlap < FULL_SUPPORT * c.n0_lap && !(wendland && !near_surface) {
-                                e.max(0.0)
-                            } else {
-                                e
-                            };
+                        let e = if prm.compression_only && nlap < FULL_SUPPORT * c.n0_lap && !deep {
+                            e.max(0.0)
+                        } else {
+                            e
+                        };
                         let bd = scale * prm.gamma / (dt * dt) * e;
                         if air && hydro_air {
                             // the missing part of the support carries the hydrostatic extrapolation

@@ -141,27 +141,7 @@ pub fn build(
         grid.visit(x, z, x[i], z[i], radius, i, |_, _| c += 1);
         c
     });
-    list.start.clear();
-    list.start.reserve(rows + 1);
-    list.start.push(0);
-    let mut acc = 0;
-    for c in &counts {
-        acc += c;
-        list.start.push(acc);
-    }
-    list.idx.clear();
-    list.idx.resize(acc, 0);
-    list.radius = radius;
-    // split the flat index array into one disjoint slice per row, then fill rows in parallel
-    let mut slices: Vec<&mut [u32]> = Vec::with_capacity(rows);
-    let mut rest: &mut [u32] = &mut list.idx;
-    for c in &counts {
-        let (head, tail) = rest.split_at_mut(*c);
-        slices.push(head);
-        rest = tail;
-    }
-    let mut done = vec![(); rows];
-    par::for_each2(&mut slices, &mut done, |i, row, _| {
+    fill_rows(list, &counts, radius, |i, row| {
         let mut k = 0;
         grid.visit(x, z, x[i], z[i], radius, i, |j, _| {
             row[k] = j as u32;
@@ -174,38 +154,49 @@ pub fn build(
 /// same order (so a sum over `short` of terms that vanish beyond `radius` is bit-identical to
 /// the same sum over `long`). Computed with the expression the kernels use for r.
 pub fn restrict(long: &NeighbourList, x: &[f64], z: &[f64], radius: f64, short: &mut NeighbourList) {
-    let rows = long.rows();
     let keep = |i: usize, j: u32| {
         let j = j as usize;
         let (dx, dz) = (x[j] - x[i], z[j] - z[i]);
         (dx * dx + dz * dz).sqrt() < radius
     };
-    let mut counts = vec![0usize; rows];
+    let mut counts = vec![0usize; long.rows()];
     par::fill(&mut counts, |i| long.of(i).iter().filter(|&&j| keep(i, j)).count());
-    short.start.clear();
-    short.start.reserve(rows + 1);
-    short.start.push(0);
-    let mut acc = 0;
-    for c in &counts {
-        acc += c;
-        short.start.push(acc);
-    }
-    short.idx.clear();
-    short.idx.resize(acc, 0);
-    short.radius = radius;
-    let mut slices: Vec<&mut [u32]> = Vec::with_capacity(rows);
-    let mut rest: &mut [u32] = &mut short.idx;
-    for c in &counts {
-        let (head, tail) = rest.split_at_mut(*c);
-        slices.push(head);
-        rest = tail;
-    }
-    let mut done = vec![(); rows];
-    par::for_each2(&mut slices, &mut done, |i, row, _| {
+    fill_rows(short, &counts, radius, |i, row| {
         for (o, &j) in row.iter_mut().zip(long.of(i).iter().filter(|&&j| keep(i, j))) {
             *o = j;
         }
     });
+}
+
+/// Lays out `list` with `counts[i]` entries in row i and fills the rows in parallel.
+fn fill_rows(list: &mut NeighbourList, counts: &[usize], radius: f64, fill: impl Fn(usize, &mut [u32]) + Sync + Send) {
+    list.start.clear();
+    list.start.reserve(counts.len() + 1);
+    list.start.push(0);
+    let mut acc = 0;
+    for c in counts {
+        acc += c;
+        list.start.push(acc);
+    }
+    list.idx.clear();
+    list.idx.resize(acc, 0);
+    list.radius = radius;
+    let mut slices = split_rows(&mut list.idx, &list.start);
+    let mut done = vec![(); counts.len()];
+    par::for_each2(&mut slices, &mut done, |i, row, _| fill(i, row));
+}
+
+/// Splits a flat buffer into one disjoint slice per row of the compressed-row offsets `start`
+/// (row i is `buf[start[i]..start[i + 1]]`), so rows can be written in parallel.
+pub fn split_rows<'a, T>(buf: &'a mut [T], start: &[usize]) -> Vec<&'a mut [T]> {
+    let mut slices = Vec::with_capacity(start.len().saturating_sub(1));
+    let mut rest = buf;
+    for w in start.windows(2) {
+        let (head, tail) = std::mem::take(&mut rest).split_at_mut(w[1] - w[0]);
+        slices.push(head);
+        rest = tail;
+    }
+    slices
 }
 
 #[cfg(test)]
