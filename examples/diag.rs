@@ -7,6 +7,14 @@ fn main() {
     let cfg = Config::from_yaml_str(&text).unwrap();
     let dur: f64 = a.get(2).map(|s| s.parse().unwrap()).unwrap_or(5.0);
     let mut case = Case::new(&cfg).unwrap();
+    if let Ok(v) = std::env::var("PATCH") {
+        // row f's square patch: phase 1 inside |x-cx|,|z-cz| < half, else phase 0
+        let v: Vec<f64> = v.split(',').map(|s| s.parse().unwrap()).collect();
+        let p = &mut case.solver.particles;
+        for i in 0..p.len() {
+            p.phase[i] = ((p.x[i] - v[0]).abs() < v[2] && (p.z[i] - v[1]).abs() < v[2]) as u8;
+        }
+    }
     let mut next: f64 = std::env::var("FROM").ok().and_then(|s| s.parse().ok()).unwrap_or(0.0);
     let mut pe0 = 0.0f64;
     let mut cz0: Vec<f64> = Vec::new();

@@ -16,6 +16,7 @@ endpoints of one test never meet another's.
   --wait-subscribers and every message arrives.
 """
 
+import collections
 import math
 import os
 import pathlib
@@ -191,11 +192,16 @@ def test_cli_replays_the_bad_samples_bag(rclpy_context, ros_domain_id):
             lambda: len(sink.got["/platform/pose"]) + len(sink.got["/platform/twist"]) >= n, 40)
         out, err = proc.communicate(timeout=30)
         assert proc.returncode == 0, err
-        # which poses are missing (by index in the bag), for a failure that has only been seen
-        # as a flake: the first pose and twist lost in 2 of 5 runs of this file on one day
-        got = {(m.header.stamp.sec, m.header.stamp.nanosec) for _, m in sink.got["/platform/pose"]}
-        refp = [(d.header.stamp.sec, d.header.stamp.nanosec) for t, _, d in ref if t == "/platform/pose"]
-        missing = [k for k, st in enumerate(refp) if st not in got]
+        # which poses are missing (by index in the bag), should a loss come back
+        key = lambda m: (m.header.stamp.sec, m.header.stamp.nanosec, repr(m.pose.position.x),  # noqa: E731
+                         repr(m.pose.position.y), repr(m.pose.orientation.w))
+        got = collections.Counter(key(m) for _, m in sink.got["/platform/pose"])
+        missing = []
+        for k, d in enumerate(d for t, _, d in ref if t == "/platform/pose"):
+            if got[key(d)] > 0:
+                got[key(d)] -= 1
+            else:
+                missing.append(k)
         assert ok, (f"{len(sink.got['/platform/pose'])} + {len(sink.got['/platform/twist'])} "
                     f"of {n}; poses missing at bag indices {missing[:10]}; replay said: {err}")
         # faults survive the replay: NaN position, zero quaternion, the stamp jump back
