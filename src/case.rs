@@ -152,7 +152,26 @@ impl Case {
         // relaxation of those density errors swamped the wave; cutting the lattice at the
         // displaced levels leaves one-dx steps that relax at ~√(g dx).)
         let displaced = mode.is_some() || slope != 0.0;
-        let maps: Vec<ColumnMap> = (0..n)
+        // A pure tilt maps the whole liquid column at once (bottom to free surface) and takes
+        // each particle's phase from the tilted levels at its mapped position. Mapping layer by
+        // layer keeps every layer parallel but must stretch the bottom layer (flat bottom,
+        // tilted top) by t/h: for a 4° tilt of the Molin tank that distorted the heavy layer's
+        // lattice by ±24 % at the walls, a transient it did not survive (diverged at 1.3 s,
+        // measured). The whole column strains by ±6 % there; the interfaces cross the mapped
+        // rows in steps of one row. (Cutting an unmapped lattice at the tilted levels left
+        // one-dx steps in the free surface that jetted: diverged at 0.9 s, measured.)
+        let whole = if mode.is_none() && slope != 0.0 {
+            Some(ColumnMap::new(len, &|x| level_at(0, x)).ok_or_else(|| {
+                format!(
+                    "config key `motion.tilt_deg` = {}: expected an initial tilt that leaves liquid over the \
+                             whole tank length",
+                    cfg.motion.tilt_deg
+                )
+            })?)
+        } else {
+            None
+        };
+        let maps: Vec<ColumnMap> = (0..if whole.is_some() { 0 } else { n })
             .map(|i| {
                 let top = |x: f64| level_at(i, x);
                 let bot = |x: f64| if i + 1 < n { level_at(i + 1, x) } else { 0.0 };
@@ -169,6 +188,15 @@ impl Case {
             let z = (jz as f64 + 0.5) * dx;
             for ix in 0..nx {
                 let x = (ix as f64 + 0.5) * dx;
+                if let Some(m) = &whole {
+                    if z < rest_levels[0] {
+                        let xm = m.map(x);
+                        let zm = z * level_at(0, xm) / rest_levels[0];
+                        let i = (0..n).rev().find(|&i| zm < level_at(i, xm)).unwrap_or(0);
+                        p.push(xm, zm, i as u8);
+                    }
+                    continue;
+                }
                 // the layer whose upper rest level is the lowest one above z
                 let Some(i) = (0..n).rev().find(|&i| z < rest_levels[i]) else {
                     continue;

@@ -122,7 +122,8 @@ pub struct SolverConfig {
     pub re: f64,
     /// r_e of the Laplacian (viscosity, PPE), in dx. Default 4.0. Range [1.5, 6].
     pub re_lap: f64,
-    /// Gaussian colour smoothing radius r_s (Eq. 12), in dx. Default 4.0. Range [1.5, 6].
+    /// Gaussian colour smoothing radius r_s (Eq. 12), in dx. Default 6.0 (at 4.0 the Gaussian, of
+    /// width r_s/√18, barely smooths the lattice: see README). Range [1.5, 10].
     pub rs: f64,
     /// Mixed-source weight γ of Eq. 17. Default 0.01. Range [0, 1].
     pub gamma: f64,
@@ -154,7 +155,7 @@ pub struct SolverConfig {
     /// Default 1.0, range [0, 1].
     pub stabilization: f64,
     /// m/s: speed c_s of that spring, ΔP = ρ_ij c_s² (r_DS − r)/dx; 0 = the quadratic
-    /// dynamic stabilization of Tsuruta et al. (2013). Default 0.5, range [0, 10].
+    /// dynamic stabilization of Tsuruta et al. (2013). Default 1.5, range [0, 10].
     pub stabilization_speed: f64,
     /// PPE in the variable-density form ∇·(ρ⁻¹∇P) (pair coefficient 2/(ρ_i+ρ_j)); false =
     /// Eq. 17 as printed (ρ_i outside the Laplacian). Identical for one phase. Default true.
@@ -212,7 +213,7 @@ impl Default for SolverConfig {
             courant: 0.2,
             re: 2.1,
             re_lap: 4.0,
-            rs: 4.0,
+            rs: 6.0,
             gamma: 0.01,
             surface_n_low: 0.8,
             surface_n_high: 0.97,
@@ -226,7 +227,7 @@ impl Default for SolverConfig {
             collision_distance: 0.5,
             collision_restitution: 0.2,
             stabilization: 1.0,
-            stabilization_speed: 0.5,
+            stabilization_speed: 1.5,
             shifting: 0.0,
             artificial_viscosity: 0.0,
             projection: "paper".into(),
@@ -514,7 +515,7 @@ impl Config {
         in_range("solver.courant", s.courant, 0.0, 1.0, true, "")?;
         in_range("solver.re", s.re, 1.5, 5.0, false, "dx")?;
         in_range("solver.re_lap", s.re_lap, 1.5, 6.0, false, "dx")?;
-        in_range("solver.rs", s.rs, 1.5, 6.0, false, "dx")?;
+        in_range("solver.rs", s.rs, 1.5, 10.0, false, "dx")?;
         in_range("solver.gamma", s.gamma, 0.0, 1.0, false, "")?;
         in_range("solver.surface_n_low", s.surface_n_low, 0.0, 1.0, true, "n0")?;
         in_range("solver.surface_n_high", s.surface_n_high, 0.0, 1.2, true, "n0")?;

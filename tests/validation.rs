@@ -165,7 +165,7 @@ fn c_standing_wave_frequency() {
 /// Row g: dam break of a water column a × 2a (a = 0.1 m, dx = a/20), front position against
 /// Martin & Moyce (1952) within 10 % for T = t√(2g/a) ≤ 2.5.
 #[test]
-#[ignore = "fails: measured front error 0.7 % at T = 0.41, 19.1 % at 0.84, then the solver diverges at T = 1.05 (front particles squeezed to 0.2 dx from the bottom reach 31 kPa)"]
+#[ignore = "fails: measured front error 0.4 % at T = 0.41, 18.7 % at 0.84, 23.9 % at 1.19, then the solver diverges at T = 1.69"]
 fn g_dam_break_front() {
     let a = 0.1;
     let mut cfg = molin(a / 20.0, 0.0005);
@@ -228,9 +228,10 @@ fn g_dam_break_front() {
 
 /// Row b: static tilt 4° (gravity rotated, tank at rest), three layers, dx = 0.02 m, 3 s:
 /// interface heights at both walls within 0.3 dx of exact; load force within 2 % of the
-/// weight; moment within 3 % of the exact one.
+/// weight; moment within 3 % of the exact one. The tank starts in the tilted equilibrium
+/// (`initial.equilibrium`). Not checked here: the same tank diverged at 6.1 s, at its free
+/// surface near the lower wall (measured; see README).
 #[test]
-#[ignore = "fails: measured — the solver diverges at 1.41 s (three layers, tilted gravity)"]
 fn b_static_tilt() {
     let dx = 0.02;
     let mut cfg = molin(dx, 0.002);
@@ -265,7 +266,40 @@ fn b_static_tilt() {
     let f = (last[0].powi(2) + last[1].powi(2)).sqrt();
     println!("tilt: |F| = {f:.1} N/m, weight {weight:.1} N/m");
     assert!((f - weight).abs() / weight < 0.02);
+    // moment about the tank origin of the exact tilted layers, Σ ρ ∫∫ (z f_x − x f_z) dA, with
+    // the levels normal to the body force f
     let kin = case.motion.kinematics(case.solver.t);
+    let fb = kin.g;
+    let slope = -fb[0] / fb[1];
+    let len = cfg.tank.length;
+    let level = |k: usize, x: f64| {
+        if k < ni {
+            case.rest_levels[k] + slope * (x - 0.5 * len)
+        } else {
+            0.0
+        }
+    };
+    let m = 20_000;
+    let moment: f64 = (0..m)
+        .map(|s| {
+            let x = (s as f64 + 0.5) * len / m as f64;
+            (0..ni)
+                .map(|k| {
+                    let (t, b) = (level(k, x), level(k + 1, x));
+                    cfg.layers.density[k] * (fb[0] * (t * t - b * b) / 2.0 - x * fb[1] * (t - b))
+                })
+                .sum::<f64>()
+                * len
+                / m as f64
+        })
+        .sum();
+    let merr = (last[2] - moment).abs() / moment.abs();
+    println!(
+        "tilt: moment {:.1} N m/m, exact {moment:.1} N m/m, error {:.2} %",
+        last[2],
+        100.0 * merr
+    );
+    assert!(merr < 0.03, "moment {} vs {moment}", last[2]);
     let wp = probe::wall_pressure_load(&case.solver, &kin);
     println!(
         "tilt: wall-pressure force ({:.1}, {:.1}) vs momentum balance ({:.1}, {:.1})",
@@ -273,22 +307,44 @@ fn b_static_tilt() {
     );
 }
 
-/// Row d: the Molin tank started in the n = 1 in-phase internal mode (amplitude 0.02 m) at
-/// dx = 0.02 m: frequency within 3 % of `modes` (1.830 rad/s).
-#[test]
-#[ignore = "fails: measured — the solver diverges at 7.03 s (in-phase internal mode, 0.02 m)"]
-fn d_molin_in_phase_mode() {
+/// Runs the Molin tank (dx = 0.02 m) started in an n = 1 internal mode (amplitude 0.02 m) for
+/// `seconds` and returns the dominant frequency of the cyclohexane–water interface at the left
+/// probe, in rad/s.
+fn molin_mode_frequency(branch: &str, seconds: f64) -> f64 {
     let mut cfg = molin(0.02, 0.002);
     cfg.initial.mode = 1;
-    cfg.initial.branch = "in_phase".into();
+    cfg.initial.branch = branch.into();
     cfg.initial.amplitude = 0.02;
     cfg.probes.x = vec![0.02];
     let mut case = Case::new(&cfg).unwrap();
-    let s = simulate(&mut case, 10.0, |_, _| {});
+    let s = simulate(&mut case, seconds, |_, _| {});
     assert_eq!(s.diverged_at, None, "solver diverged at {:?} s", s.diverged_at);
-    let w = dominant_frequency(&s.t, &s.columns[1]).unwrap();
-    println!("in-phase mode: omega = {w:.4} rad/s vs 1.8304");
+    dominant_frequency(&s.t, &s.columns[1]).unwrap()
+}
+
+/// Row d: the Molin tank started in the n = 1 in-phase internal mode (amplitude 0.02 m) at
+/// dx = 0.02 m, 20 s (5.8 periods; a 10 s record holds 2.9, too few to resolve 3 %: it read
+/// 3.03 % where 20 s read 0.85 %, measured): frequency within 3 % of `modes` (1.830 rad/s).
+#[test]
+fn d_molin_in_phase_mode() {
+    let w = molin_mode_frequency("in_phase", 20.0);
+    println!(
+        "in-phase mode: omega = {w:.4} rad/s vs 1.8304, error {:.2} %",
+        100.0 * (w - 1.8304).abs() / 1.8304
+    );
     assert!((w - 1.8304).abs() / 1.8304 < 0.03);
+}
+
+/// Row d, second part: the n = 1 anti-phase internal mode, 30 s (5 periods): frequency within
+/// 5 % of `modes` (1.049 rad/s).
+#[test]
+fn d_molin_anti_phase_mode() {
+    let w = molin_mode_frequency("anti_phase", 30.0);
+    println!(
+        "anti-phase mode: omega = {w:.4} rad/s vs 1.049, error {:.2} %",
+        100.0 * (w - 1.049).abs() / 1.049
+    );
+    assert!((w - 1.049).abs() / 1.049 < 0.05);
 }
 
 /// Row e: two-phase channel flow. A periodic channel tilted by 0.5° (gravity drives the flow
@@ -351,9 +407,9 @@ fn e_two_phase_channel_flow() {
 
 /// Row f: CCSF. A square patch (side 0.06 m) of liquid B inside liquid A, no gravity,
 /// σ = 1 N/m, dx = 0.004 m, 1 s: the pressure jump between the patch core and the
-/// surrounding liquid is within 15 % of σ/R, R = side/√π (the circle of equal area).
+/// surrounding liquid is within 15 % of σ/R, R = side/√π (the circle of equal area). At the
+/// default r_s = 6 l0 (with r_s = 4 l0 the solver diverged at 0.13 s, measured).
 #[test]
-#[ignore = "fails: measured — the solver diverges at 0.13 s"]
 fn f_ccsf_pressure_jump() {
     let dx = 0.004;
     let mut cfg = molin(dx, 5e-4);

@@ -57,7 +57,8 @@ pub struct Params {
     pub re: f64,
     /// r_e of the Laplacian (viscosity, PPE), in units of dx (default 4.0).
     pub re_lap: f64,
-    /// Smoothing radius r_s of the Gaussian colour (Eq. 12), in units of dx (default 4.0).
+    /// Smoothing radius r_s of the Gaussian colour (Eq. 12), in units of dx (default 6.0; see
+    /// the CCSF notes in README).
     pub rs: f64,
     /// Mixed-source relaxation γ of Eq. 17 (default 0.01).
     pub gamma: f64,
@@ -98,7 +99,9 @@ pub struct Params {
     pub stabilization: f64,
     /// m/s: the spring's speed c_s, ΔP_ij = ρ_iρ_j/(ρ_i+ρ_j)·c_s²·(r_DS − r_ij)/l0 (linear in the
     /// compression); 0 = Tsuruta's form ΔP_ij = ρ_iρ_j/(ρ_i+ρ_j)·((r_DS − r_ij)/Δt)², which is
-    /// second order and did not stop the growth (measured). Default 0.5.
+    /// second order and did not stop the growth (measured). Default 1.5: with 0.5 the resonant
+    /// Molin roll diverged at 8.6–11.2 s (three Δt), with 1.0 at 14.6–17.6 s, with 1.5 at 22.9 s
+    /// or not within 25 s (measured; the cost: row d's in-phase frequency error 0.85 → 1.83 %).
     pub stabilization_speed: f64,
     /// PPE in the variable-density form ⟨∇·(ρ⁻¹∇P)⟩ with the pair coefficient 2/(ρ_i+ρ_j),
     /// instead of Eq. 17's ρ_i⁻¹⟨∇²P⟩ (identical for one phase; see README). Default on.
@@ -187,7 +190,7 @@ impl Default for Params {
             dx: 0.01,
             re: 2.1,
             re_lap: 4.0,
-            rs: 4.0,
+            rs: 6.0,
             gamma: 0.01,
             surface_n_low: 0.8,
             surface_n_high: 0.97,
@@ -201,7 +204,7 @@ impl Default for Params {
             collision_distance: 0.5,
             collision_restitution: 0.2,
             stabilization: 1.0,
-            stabilization_speed: 0.5,
+            stabilization_speed: 1.5,
             shifting: 0.0,
             artificial_viscosity: 0.0,
             projection: Projection::Paper,
@@ -499,7 +502,10 @@ impl Solver {
         w.ax.extend_from_slice(x);
         w.az.clear();
         w.az.extend_from_slice(z);
-        let rmax = self.consts.re.max(self.consts.re_lap).max(self.consts.rs);
+        // the neighbour list reaches the operators' radii; the colour smoothing (r_s, often
+        // wider) visits the cell grid directly, so the ghosts reach the larger of the two
+        let rlist = self.consts.re.max(self.consts.re_lap);
+        let rmax = rlist.max(self.consts.rs);
         walls::make_ghosts(&self.geom, rmax, &mut w.ax, &mut w.az, &mut w.links);
         w.aphase.clear();
         w.aphase.extend_from_slice(&self.particles.phase);
@@ -508,7 +514,7 @@ impl Solver {
         }
         let g = &self.geom;
         let bounds = [-rmax, g.length + rmax, -rmax, g.height + rmax];
-        neighbours::build(&mut w.grid, &mut w.nl, &w.ax, &w.az, nf, rmax, bounds);
+        neighbours::build(&mut w.grid, &mut w.nl, &w.ax, &w.az, nf, rlist, bounds);
         neighbours::restrict(&w.nl, &w.ax, &w.az, self.consts.re, &mut w.nls);
     }
 
@@ -664,6 +670,7 @@ impl Solver {
         {
             let (ax, az, au, aw, aph, nl, rho, fx, fz) =
                 (&w.ax, &w.az, &w.au, &w.aw, &w.aphase, &w.nl, &w.rho, &w.fx, &w.fz);
+            let grid = &w.grid;
             let coef = 2.0 * DIM / (c.lambda_lap * c.n0_lap);
             let interfaces = &self.interfaces;
             let nu_a = prm.artificial_viscosity;
@@ -690,7 +697,7 @@ impl Solver {
                 }
                 let mut a = [coef * vx / rho[i] + fx[i], coef * vz / rho[i] + fz[i]];
                 if tension_on {
-                    let s = tension_force(i, ax, az, aph, nl, interfaces, c.rs, l0);
+                    let s = tension_force(i, ax, az, aph, grid, interfaces, c.rs, l0);
                     a[0] += s[0] / rho[i];
                     a[1] += s[1] / rho[i];
                 }
@@ -1420,23 +1427,27 @@ fn corrected_gradient(
 }
 
 /// CCSF force per unit volume on fluid particle `i` (Eqs. 10–16), summed over the
-/// interfaces its phase belongs to.
+/// interfaces its phase belongs to (at most two: the one on top of its layer and the one
+/// below). One pass over the points within r_s (found in `grid`, whose ghosts reach r_s) feeds
+/// the Gaussian sums of both; a particle with no particle of a partner phase within r_s and no
+/// free surface to consider costs no exponential at all.
 #[allow(clippy::too_many_arguments)]
 fn tension_force(
     i: usize,
     ax: &[f64],
     az: &[f64],
     aph: &[u8],
-    nl: &NeighbourList,
+    grid: &CellGrid,
     interfaces: &[Interface],
     rs: f64,
     l0: f64,
 ) -> [f64; 2] {
     let pi = aph[i];
-    let a = 18.0 / (rs * rs);
-    let mut out = [0.0; 2];
+    // (σ, partner phase; None = the gas above the free surface) of the interfaces of phase pi
+    let mut mine: [(f64, Option<u8>); 2] = [(0.0, None); 2];
+    let mut n_mine = 0;
     for itf in interfaces {
-        if itf.sigma == 0.0 {
+        if itf.sigma == 0.0 || n_mine == 2 {
             continue;
         }
         let other = match itf.upper {
@@ -1445,53 +1456,83 @@ fn tension_force(
             Some(up) if itf.lower == pi => Some(up),
             _ => continue,
         };
-        let (mut num, mut den) = (tension::Moments::default(), tension::Moments::default());
-        let g0 = gauss(0.0, rs);
-        den.add(g0, 0.0, 0.0, a);
-        let mut touches = false;
-        for &j in nl.of(i) {
-            let j = j as usize;
-            let (xi, ze) = (ax[i] - ax[j], az[i] - az[j]);
-            let g = gauss(xi * xi + ze * ze, rs);
-            if g == 0.0 {
-                continue;
+        mine[n_mine] = (itf.sigma, other);
+        n_mine += 1;
+    }
+    let mine = &mine[..n_mine];
+    if mine.is_empty() {
+        return [0.0; 2];
+    }
+    let has_free_surface = mine.iter().any(|m| m.1.is_none());
+    // which partner phases are within r_s (cheap: no exponentials)
+    let mut touches = [false; 2];
+    if !mine.iter().all(|m| m.1.is_none()) {
+        grid.visit(ax, az, ax[i], az[i], rs, i, |j, _| {
+            for (k, m) in mine.iter().enumerate() {
+                touches[k] |= m.1 == Some(aph[j]);
             }
-            match other {
-                None => den.add(g, xi, ze, a),
-                Some(q) => {
-                    if aph[j] == q {
-                        num.add(g, xi, ze, a);
-                        den.add(g, xi, ze, a);
-                        touches = true;
-                    } else if aph[j] == pi {
-                        den.add(g, xi, ze, a);
-                    }
+        });
+    }
+    if !has_free_surface && !touches.iter().any(|&t| t) {
+        return [0.0; 2];
+    }
+    let a = 18.0 / (rs * rs);
+    let g0 = gauss(0.0, rs);
+    // Gaussian sums: per interface the colour's numerator and denominator (the own phase and
+    // the partner), and over all points for the free surface's void fraction
+    let mut num = [tension::Moments::default(); 2];
+    let mut den = [tension::Moments::default(); 2];
+    let mut all = tension::Moments::default();
+    for d in den.iter_mut() {
+        d.add(g0, 0.0, 0.0, a);
+    }
+    all.add(g0, 0.0, 0.0, a);
+    grid.visit(ax, az, ax[i], az[i], rs, i, |j, r2| {
+        let g = gauss(r2, rs);
+        if g == 0.0 {
+            return;
+        }
+        let (xi, ze) = (ax[i] - ax[j], az[i] - az[j]);
+        if has_free_surface {
+            all.add(g, xi, ze, a);
+        }
+        for (k, m) in mine.iter().enumerate() {
+            match m.1 {
+                Some(q) if touches[k] && aph[j] == q => {
+                    num[k].add(g, xi, ze, a);
+                    den[k].add(g, xi, ze, a);
                 }
+                Some(_) if touches[k] && aph[j] == pi => den[k].add(g, xi, ze, a),
+                _ => {}
             }
         }
+    });
+    let mut out = [0.0; 2];
+    for (k, &(sigma, other)) in mine.iter().enumerate() {
         let d = match other {
             // void fraction f = 1 − l0² Σ G: derivatives are −l0² times those of Σ G
             None => {
                 let s = l0 * l0;
-                [
-                    1.0 - s * den.s,
-                    -s * den.sx,
-                    -s * den.sz,
-                    -s * den.sxx,
-                    -s * den.sxz,
-                    -s * den.szz,
-                ]
+                let d = [
+                    1.0 - s * all.s,
+                    -s * all.sx,
+                    -s * all.sz,
+                    -s * all.sxx,
+                    -s * all.sxz,
+                    -s * all.szz,
+                ];
+                if d[0] < 0.02 {
+                    continue; // full support: not at the free surface
+                }
+                d
             }
-            Some(_) if touches => tension::quotient(&num, &den),
+            Some(_) if touches[k] => tension::quotient(&num[k], &den[k]),
             Some(_) => continue,
         };
-        if other.is_none() && d[0] < 0.02 {
-            continue; // full support: not at the free surface
-        }
-        if let Some(k) = tension::curvature(&d, 0.2 / rs) {
-            let k = k.clamp(-1.0 / l0, 1.0 / l0); // curvature beyond 1/l0 is not resolved
-            out[0] += itf.sigma * k * d[1];
-            out[1] += itf.sigma * k * d[2];
+        if let Some(kap) = tension::curvature(&d, 0.2 / rs) {
+            let kap = kap.clamp(-1.0 / l0, 1.0 / l0); // curvature beyond 1/l0 is not resolved
+            out[0] += sigma * kap * d[1];
+            out[1] += sigma * kap * d[2];
         }
     }
     out

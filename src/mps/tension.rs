@@ -64,6 +64,7 @@ pub fn curvature(d: &[f64; 6], min_grad: f64) -> Option<f64> {
 mod tests {
     use super::*;
     use crate::mps::kernel::gauss;
+    use crate::mps::Params;
 
     /// Colour of a disc of radius R = 25 l0 on a lattice, seen from the particles inside it (as
     /// the solver sees it from one phase). The pressure jump that the force σκ∇f builds across
@@ -73,11 +74,11 @@ mod tests {
     /// biased by the lattice staircase: the ring's particles sit at its convex corners; it is
     /// printed for reference.)
     #[test]
-    #[ignore = "fails: measured weighted mean κR = 1.59 at r_s = 4 l0 (1.22 at 5 l0, 1.10 at 6 l0, 1.07 at 8 l0); expected 1 ± 0.1"]
+    #[ignore = "fails: measured weighted mean κR = 1.102 at the default r_s = 6 l0 (1.59 at 4 l0, 1.22 at 5 l0, 1.07 at 8 l0); expected 1 ± 0.1"]
     fn curvature_of_a_disc() {
         let l0: f64 = 0.002;
         let rad: f64 = 0.05;
-        let rs = 4.0 * l0;
+        let rs = Params::default().rs * l0;
         let a = 18.0 / (rs * rs);
         let m = (rad / l0) as i64 + 8;
         let pts: Vec<(f64, f64)> = (-m..=m)

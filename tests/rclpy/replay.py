@@ -123,7 +123,8 @@ class BagPlayer:
     every topic or {topic: n}; wait_timeout in s; the match must hold for match_settle s before
     playing, because DDS discovery is asymmetric: a writer can count a reader as matched before
     that reader has matched the writer, and a reliable, volatile reader drops samples from a
-    writer it does not know yet (measured: the first of 926 poses lost once in CI). reliability / durability / depth override the
+    writer it does not know yet. (A lost pose in CI, first blamed on this, was the last one, taken
+    down with the exiting process: see `flush`.) reliability / durability / depth override the
     recorded QoS of every publisher. remap: {bag topic: published topic}. topics: only these.
     The player makes its own node in `context` (default: the global rclpy context).
     """
