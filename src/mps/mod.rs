@@ -401,6 +401,18 @@ impl Solver {
         params: Params,
         particles: Particles,
     ) -> Self {
+        // the tension sums both interfaces of a phase in one pass (layered liquids: the one on
+        // top of its layer and the one below), so a third would have nowhere to go
+        for ph in 0..phases.len() as u8 {
+            let n = interfaces
+                .iter()
+                .filter(|f| f.sigma != 0.0 && (f.lower == ph || f.upper == Some(ph)))
+                .count();
+            assert!(
+                n <= 2,
+                "phase {ph} borders {n} interfaces with tension; at most 2 are supported"
+            );
+        }
         let l0 = params.dx;
         let (n0, _) = kernel::lattice_constants(l0, params.re * l0);
         let (n0_lap, lambda_lap) = kernel::lattice_constants(l0, params.re_lap * l0);
@@ -1443,11 +1455,12 @@ fn tension_force(
     l0: f64,
 ) -> [f64; 2] {
     let pi = aph[i];
-    // (σ, partner phase; None = the gas above the free surface) of the interfaces of phase pi
+    // (σ, partner phase; None = the gas above the free surface) of the interfaces of phase pi;
+    // at most two (checked in `Solver::new`)
     let mut mine: [(f64, Option<u8>); 2] = [(0.0, None); 2];
     let mut n_mine = 0;
     for itf in interfaces {
-        if itf.sigma == 0.0 || n_mine == 2 {
+        if itf.sigma == 0.0 {
             continue;
         }
         let other = match itf.upper {
