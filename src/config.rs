@@ -155,7 +155,7 @@ pub struct SolverConfig {
     /// Default 1.0, range [0, 1].
     pub stabilization: f64,
     /// m/s: speed c_s of that spring, ΔP = ρ_ij c_s² (r_DS − r)/dx; 0 = the quadratic
-    /// dynamic stabilization of Tsuruta et al. (2013). Default 1.5, range [0, 10].
+    /// dynamic stabilization of Tsuruta et al. (2013). Default 1.0, range [0, 10].
     pub stabilization_speed: f64,
     /// PPE in the variable-density form ∇·(ρ⁻¹∇P) (pair coefficient 2/(ρ_i+ρ_j)); false =
     /// Eq. 17 as printed (ρ_i outside the Laplacian). Identical for one phase. Default true.
@@ -227,7 +227,7 @@ impl Default for SolverConfig {
             collision_distance: 0.5,
             collision_restitution: 0.2,
             stabilization: 1.0,
-            stabilization_speed: 1.5,
+            stabilization_speed: 1.0,
             shifting: 0.0,
             artificial_viscosity: 0.0,
             projection: "paper".into(),

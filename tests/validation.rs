@@ -165,7 +165,7 @@ fn c_standing_wave_frequency() {
 /// Row g: dam break of a water column a × 2a (a = 0.1 m, dx = a/20), front position against
 /// Martin & Moyce (1952) within 10 % for T = t√(2g/a) ≤ 2.5.
 #[test]
-#[ignore = "fails: measured front error 0.4 % at T = 0.41, 18.7 % at 0.84, 23.9 % at 1.19, then the solver diverges at T = 1.69"]
+#[ignore = "fails: measured front error 0.6 % at T = 0.41, 18.9 % at 0.84, 25.3 % at 1.19, then the solver diverges at T = 1.67"]
 fn g_dam_break_front() {
     let a = 0.1;
     let mut cfg = molin(a / 20.0, 0.0005);

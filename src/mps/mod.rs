@@ -99,9 +99,10 @@ pub struct Params {
     pub stabilization: f64,
     /// m/s: the spring's speed c_s, ΔP_ij = ρ_iρ_j/(ρ_i+ρ_j)·c_s²·(r_DS − r_ij)/l0 (linear in the
     /// compression); 0 = Tsuruta's form ΔP_ij = ρ_iρ_j/(ρ_i+ρ_j)·((r_DS − r_ij)/Δt)², which is
-    /// second order and did not stop the growth (measured). Default 1.5: with 0.5 the resonant
+    /// second order and did not stop the growth (measured). Default 1.0: with 0.5 the resonant
     /// Molin roll diverged at 8.6–11.2 s (three Δt), with 1.0 at 14.6–17.6 s, with 1.5 at 22.9 s
-    /// or not within 25 s (measured; the cost: row d's in-phase frequency error 0.85 → 1.83 %).
+    /// or not within 25 s; 1.5 costs accuracy (row d's in-phase error 0.85 → 1.83 %, and at
+    /// dx 0.04 the roll's heavy interface amplitude fell below the free surface's; measured).
     pub stabilization_speed: f64,
     /// PPE in the variable-density form ⟨∇·(ρ⁻¹∇P)⟩ with the pair coefficient 2/(ρ_i+ρ_j),
     /// instead of Eq. 17's ρ_i⁻¹⟨∇²P⟩ (identical for one phase; see README). Default on.
@@ -204,7 +205,7 @@ impl Default for Params {
             collision_distance: 0.5,
             collision_restitution: 0.2,
             stabilization: 1.0,
-            stabilization_speed: 1.5,
+            stabilization_speed: 1.0,
             shifting: 0.0,
             artificial_viscosity: 0.0,
             projection: Projection::Paper,
