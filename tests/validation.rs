@@ -229,8 +229,9 @@ fn g_dam_break_front() {
 /// Row b: static tilt 4° (gravity rotated, tank at rest), three layers, dx = 0.02 m, 3 s:
 /// interface heights at both walls within 0.3 dx of exact; load force within 2 % of the
 /// weight; moment within 3 % of the exact one. The tank starts in the tilted equilibrium
-/// (`initial.equilibrium`). Not checked here: the same tank diverged at 6.1 s, at its free
-/// surface near the lower wall (measured; see README).
+/// (`initial.equilibrium`). Not checked here: longer runs (measured: with the previous spring,
+/// c_s 0.5, the same tank diverged at 6.1 s at its free surface near the lower wall; with the
+/// default 1.0 it ran 15 s quietly; see README).
 #[test]
 fn b_static_tilt() {
     let dx = 0.02;
