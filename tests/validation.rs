@@ -323,29 +323,30 @@ fn molin_mode_frequency(branch: &str, seconds: f64) -> f64 {
     dominant_frequency(&s.t, &s.columns[1]).unwrap()
 }
 
+/// Asserts `molin_mode_frequency(branch, seconds)` within `tol` (relative) of `exact` (rad/s).
+fn check_molin_mode(branch: &str, seconds: f64, exact: f64, tol: f64) {
+    let w = molin_mode_frequency(branch, seconds);
+    let err = (w - exact).abs() / exact;
+    println!(
+        "{branch} mode: omega = {w:.4} rad/s vs {exact}, error {:.2} %",
+        100.0 * err
+    );
+    assert!(err < tol, "{branch}: {w} vs {exact}");
+}
+
 /// Row d: the Molin tank started in the n = 1 in-phase internal mode (amplitude 0.02 m) at
 /// dx = 0.02 m, 20 s (5.8 periods; a 10 s record holds 2.9, too few to resolve 3 %: it read
 /// 3.03 % where 20 s read 0.85 %, measured): frequency within 3 % of `modes` (1.830 rad/s).
 #[test]
 fn d_molin_in_phase_mode() {
-    let w = molin_mode_frequency("in_phase", 20.0);
-    println!(
-        "in-phase mode: omega = {w:.4} rad/s vs 1.8304, error {:.2} %",
-        100.0 * (w - 1.8304).abs() / 1.8304
-    );
-    assert!((w - 1.8304).abs() / 1.8304 < 0.03);
+    check_molin_mode("in_phase", 20.0, 1.8304, 0.03);
 }
 
 /// Row d, second part: the n = 1 anti-phase internal mode, 30 s (5 periods): frequency within
 /// 5 % of `modes` (1.049 rad/s).
 #[test]
 fn d_molin_anti_phase_mode() {
-    let w = molin_mode_frequency("anti_phase", 30.0);
-    println!(
-        "anti-phase mode: omega = {w:.4} rad/s vs 1.049, error {:.2} %",
-        100.0 * (w - 1.049).abs() / 1.049
-    );
-    assert!((w - 1.049).abs() / 1.049 < 0.05);
+    check_molin_mode("anti_phase", 30.0, 1.049, 0.05);
 }
 
 /// Row e: two-phase channel flow. A periodic channel tilted by 0.5° (gravity drives the flow

@@ -1478,9 +1478,11 @@ fn tension_force(
         return [0.0; 2];
     }
     let has_free_surface = mine.iter().any(|m| m.1.is_none());
-    // which partner phases are within r_s (cheap: no exponentials)
+    // which partner phases are within r_s: a cheap pass (no exponentials) when there is no
+    // free surface to sum anyway, else found in the main pass
     let mut touches = [false; 2];
-    if !mine.iter().all(|m| m.1.is_none()) {
+    let scan = !has_free_surface;
+    if scan {
         grid.visit(ax, az, ax[i], az[i], rs, i, |j, _| {
             for (k, m) in mine.iter().enumerate() {
                 touches[k] |= m.1 == Some(aph[j]);
@@ -1512,11 +1514,12 @@ fn tension_force(
         }
         for (k, m) in mine.iter().enumerate() {
             match m.1 {
-                Some(q) if touches[k] && aph[j] == q => {
+                Some(q) if (touches[k] || !scan) && aph[j] == q => {
+                    touches[k] = true;
                     num[k].add(g, xi, ze, a);
                     den[k].add(g, xi, ze, a);
                 }
-                Some(_) if touches[k] && aph[j] == pi => den[k].add(g, xi, ze, a),
+                Some(_) if (touches[k] || !scan) && aph[j] == pi => den[k].add(g, xi, ze, a),
                 _ => {}
             }
         }
