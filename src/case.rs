@@ -30,6 +30,7 @@ pub fn params(cfg: &Config) -> Params {
         surface_f: s.surface_f,
         ppe_tol: s.ppe_tol,
         ppe_max_iter: s.ppe_max_iter,
+        deflation_cell: s.ppe_deflation_cell,
         density_smoothing: s.density_smoothing,
         tension: s.tension,
         wall_guard: s.wall_guard,

@@ -137,6 +137,9 @@ pub struct SolverConfig {
     pub ppe_tol: f64,
     /// PPE iteration cap. Default 2000. Range [1, 100000].
     pub ppe_max_iter: usize,
+    /// Side of the aggregates of the PPE's deflated CG (coarse space: the particles of one
+    /// square cell), in dx. 0 = plain Jacobi-PCG. Default 6. Range 0 or [2, 1000].
+    pub ppe_deflation_cell: f64,
     /// Density smoothing at interfaces (Eq. 4). Default true.
     pub density_smoothing: bool,
     /// CCSF interface tension (Eqs. 10–16). Default true.
@@ -224,6 +227,7 @@ impl Default for SolverConfig {
             surface_f: 0.9,
             ppe_tol: 1e-6,
             ppe_max_iter: 2000,
+            ppe_deflation_cell: 6.0,
             density_smoothing: true,
             tension: true,
             wall_guard: true,
@@ -579,6 +583,16 @@ impl Config {
             "m^2/s",
         )?;
         in_range("solver.ppe_tol", s.ppe_tol, 1e-14, 0.1, false, "")?;
+        if s.ppe_deflation_cell != 0.0 {
+            in_range(
+                "solver.ppe_deflation_cell",
+                s.ppe_deflation_cell,
+                2.0,
+                1000.0,
+                false,
+                "dx (or 0 = off)",
+            )?;
+        }
         if s.ppe_max_iter == 0 || s.ppe_max_iter > 100_000 {
             return Err(err("solver.ppe_max_iter", s.ppe_max_iter, "an integer in [1, 100000]"));
         }

@@ -8,6 +8,7 @@
 //! mixed-source PPE (Eq. 17), asymmetry free-surface detection (Eqs. 18–19) and mirrored
 //! ghost walls (Eq. 20). See [`Solver::step`] for the order of operations.
 
+pub mod deflation;
 pub mod kernel;
 pub mod neighbours;
 mod par;
@@ -17,6 +18,7 @@ pub mod surface;
 pub mod tension;
 pub mod walls;
 
+pub use deflation::DeflatedCg;
 pub use ppe::{JacobiCg, LinearSolver, Operator, SolveStats, SparseSym};
 pub use surface::{Asymmetry, SurfaceDetector};
 pub use walls::Geometry;
@@ -70,6 +72,9 @@ pub struct Params {
     pub ppe_tol: f64,
     /// Iteration cap of the PPE solve (default 2000).
     pub ppe_max_iter: usize,
+    /// Aggregate side of the deflated CG ([`deflation`]), in dx; 0 = plain Jacobi-PCG
+    /// (default 6).
+    pub deflation_cell: f64,
     /// Density smoothing (Eq. 4) at interfaces (default on).
     pub density_smoothing: bool,
     /// CCSF interface tension (default on).
@@ -212,6 +217,7 @@ impl Default for Params {
             surface_f: 0.9,
             ppe_tol: 1e-6,
             ppe_max_iter: 2000,
+            deflation_cell: 6.0,
             density_smoothing: true,
             tension: true,
             wall_guard: true,
@@ -395,6 +401,8 @@ struct Work {
     /// `nl` restricted to r_e: the loops whose kernels vanish beyond r_e (number density,
     /// divergence, gradient, density smoothing, surface test, shifting, spring, collisions)
     nls: NeighbourList,
+    /// per cell of `grid`: phases present and last step's free surface (see `tension_force`)
+    near_masks: Vec<u64>,
     /// per-row scratch of the parallel PPE assembly
     scratch: Vec<(u32, f64)>,
     /// per fluid particle
@@ -469,7 +477,7 @@ impl Solver {
             particles,
             t: 0.0,
             consts,
-            linear: Box::new(JacobiCg::default()),
+            linear: Box::new(DeflatedCg::default()),
             last_dt: 0.0,
             detector,
             w: Work::default(),
@@ -640,6 +648,10 @@ impl Solver {
     /// 3. Pressure gradient (Eq. 5, with P_min) and the correction
     ///    `u = u* − (Δt/ρ_i)∇P`, `r = r* + Δt (u − u*)`.
     pub fn step(&mut self, kin: &Kinematics, dt: f64) -> StepStats {
+        par::in_pool(|| self.step_in_pool(kin, dt))
+    }
+
+    fn step_in_pool(&mut self, kin: &Kinematics, dt: f64) -> StepStats {
         let nf = self.particles.len();
         let c = self.consts;
         let prm = self.params.clone();
@@ -711,6 +723,22 @@ impl Solver {
             let interfaces = &self.interfaces;
             let nu_a = prm.artificial_viscosity;
             let tension_on = prm.tension && interfaces.iter().any(|f| f.sigma != 0.0);
+            if tension_on {
+                // what is near each cell for the tension's cheap tests: the phases, and the
+                // free-surface particles of the last pressure stage (all cells at a start)
+                let prev = &w.surface;
+                let known = prev.len() == nf;
+                let links = &w.links;
+                w.grid.cell_masks(
+                    |j| {
+                        let s = if j < nf { j } else { links[j - nf].src as usize };
+                        let fs = if !known || prev[s] { SURFACE_BIT } else { 0 };
+                        phase_bit(aph[j]) | fs
+                    },
+                    &mut w.near_masks,
+                );
+            }
+            let near_masks = &w.near_masks;
             par::fill(&mut w.acc, |i| {
                 let pi = aph[i];
                 let mui = phases[pi as usize].viscosity;
@@ -733,7 +761,8 @@ impl Solver {
                 }
                 let mut a = [coef * vx / rho[i] + fx[i], coef * vz / rho[i] + fz[i]];
                 if tension_on {
-                    let s = tension_force(i, ax, az, aph, grid, interfaces, c.rs, l0);
+                    let near = grid.mask_near(near_masks, ax[i], az[i], c.rs + NEAR_MARGIN * l0);
+                    let s = tension_force(i, ax, az, aph, grid, interfaces, c.rs, l0, near);
                     a[0] += s[0] / rho[i];
                     a[1] += s[1] / rho[i];
                 }
@@ -949,6 +978,14 @@ impl Solver {
                         }
                         mat.start.push(mat.col.len());
                     }
+                    aggregates(
+                        &w.ax[..nf],
+                        &w.az[..nf],
+                        &w.surface,
+                        &rows,
+                        prm.deflation_cell * l0,
+                        &mut mat.agg,
+                    );
                 }
                 let finite = |v: f64| if v.is_finite() { v } else { 0.0 }; // a failed solve must not poison the state
                 w.pnew.clear();
@@ -1559,6 +1596,45 @@ fn corrected_gradient(
 /// the Gaussian sums of both; a particle with no particle of a partner phase within r_s and no
 /// free surface to consider costs no exponential at all.
 #[allow(clippy::too_many_arguments)]
+/// The deflated CG's aggregates (see [`deflation`]): the coupled particles binned in square
+/// cells of side `cell` (m), numbered in cell order (z-major, so E = Zᵀ A Z is banded);
+/// free-surface and uncoupled rows belong to none. `cell` = 0: no aggregates.
+fn aggregates(x: &[f64], z: &[f64], surf: &[bool], rows: &[(f64, f64, f64, usize)], cell: f64, agg: &mut Vec<u32>) {
+    agg.clear();
+    if cell <= 0.0 || x.is_empty() {
+        return;
+    }
+    let coupled = |i: usize| !surf[i] && rows[i].3 > 0;
+    let lo = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
+    let (x0, z0) = (lo(x), lo(z));
+    let hi = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let ncx = (((hi - x0) / cell) as usize + 1).min(1 << 16);
+    let key = |i: usize| {
+        let cx = (((x[i] - x0) / cell) as usize).min(ncx - 1);
+        let cz = (((z[i] - z0) / cell) as usize).min(1 << 16);
+        cz * ncx + cx
+    };
+    let mut keys: Vec<usize> = (0..x.len()).filter(|&i| coupled(i)).map(key).collect();
+    keys.sort_unstable();
+    keys.dedup();
+    agg.extend((0..x.len()).map(|i| {
+        if coupled(i) {
+            keys.binary_search(&key(i)).expect("key listed") as u32
+        } else {
+            deflation::NO_AGGREGATE
+        }
+    }));
+}
+
+/// Bit of [`Work::near_masks`] for the free surface.
+const SURFACE_BIT: u64 = 1 << 63;
+/// Margin (in l0) of the tension's "near" tests: the free surface is the last step's.
+const NEAR_MARGIN: f64 = 2.0;
+/// Bit of phase `p` in [`Work::near_masks`] (phases from 62 on share one bit: a superset).
+fn phase_bit(p: u8) -> u64 {
+    1 << (p as u32).min(62)
+}
+
 fn tension_force(
     i: usize,
     ax: &[f64],
@@ -1568,6 +1644,7 @@ fn tension_force(
     interfaces: &[Interface],
     rs: f64,
     l0: f64,
+    near: u64,
 ) -> [f64; 2] {
     let pi = aph[i];
     // (σ, partner phase; None = the gas above the free surface) of the interfaces of phase pi;
@@ -1591,21 +1668,17 @@ fn tension_force(
     if mine.is_empty() {
         return [0.0; 2];
     }
-    let has_free_surface = mine.iter().any(|m| m.1.is_none());
-    // which partner phases are within r_s: a cheap pass (no exponentials) when there is no
-    // free surface to sum anyway, else found in the main pass
-    let mut touches = [false; 2];
-    let scan = !has_free_surface;
-    if scan {
-        grid.visit(ax, az, ax[i], az[i], rs, i, |j, _| {
-            for (k, m) in mine.iter().enumerate() {
-                touches[k] |= m.1 == Some(aph[j]);
-            }
-        });
-    }
-    if !has_free_surface && !touches.iter().any(|&t| t) {
+    // The free-surface term only where a free-surface particle (of the last step) is near:
+    // deeper down the support is full (void fraction below the 0.02 cut-off below). A partner
+    // phase only where the cell mask shows one near (a superset of "within r_s"); whether one
+    // is really within r_s is found in the main pass.
+    let has_free_surface = near & SURFACE_BIT != 0 && mine.iter().any(|m| m.1.is_none());
+    let maybe: [bool; 2] =
+        std::array::from_fn(|k| mine.get(k).and_then(|m| m.1).is_some_and(|q| near & phase_bit(q) != 0));
+    if !has_free_surface && !maybe.iter().any(|&t| t) {
         return [0.0; 2];
     }
+    let mut touches = [false; 2];
     let a = 18.0 / (rs * rs);
     let g0 = gauss(0.0, rs);
     // Gaussian sums: per interface the colour's numerator and denominator (the own phase and
@@ -1628,12 +1701,12 @@ fn tension_force(
         }
         for (k, m) in mine.iter().enumerate() {
             match m.1 {
-                Some(q) if (touches[k] || !scan) && aph[j] == q => {
+                Some(q) if maybe[k] && aph[j] == q => {
                     touches[k] = true;
                     num[k].add(g, xi, ze, a);
                     den[k].add(g, xi, ze, a);
                 }
-                Some(_) if (touches[k] || !scan) && aph[j] == pi => den[k].add(g, xi, ze, a),
+                Some(_) if maybe[k] && aph[j] == pi => den[k].add(g, xi, ze, a),
                 _ => {}
             }
         }
@@ -1642,6 +1715,7 @@ fn tension_force(
     for (k, &(sigma, other)) in mine.iter().enumerate() {
         let d = match other {
             // void fraction f = 1 − l0² Σ G: derivatives are −l0² times those of Σ G
+            None if !has_free_surface => continue,
             None => {
                 let s = l0 * l0;
                 let d = [

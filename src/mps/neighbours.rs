@@ -84,6 +84,34 @@ impl CellGrid {
         cz * self.nx + cx
     }
 
+    /// Per cell, the union of `bits(j)` over the points j binned in it (for [`Self::mask_near`]).
+    pub fn cell_masks(&self, bits: impl Fn(usize) -> u64, out: &mut Vec<u64>) {
+        let ncell = self.nx * self.nz;
+        out.clear();
+        out.resize(ncell, 0);
+        for (c, m) in out.iter_mut().enumerate() {
+            let (lo, hi) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
+            for &j in &self.sorted[lo..hi] {
+                *m |= bits(j as usize);
+            }
+        }
+    }
+
+    /// The union of `masks` over the cells [`Self::visit`] scans for `radius` about (x, z): a
+    /// superset of the bits of the points within `radius` (a cheap "is there any ... near").
+    pub fn mask_near(&self, masks: &[u64], px: f64, pz: f64, radius: f64) -> u64 {
+        let (cx, cz) = self.cell_coords(px, pz);
+        let reach = (radius * self.inv).ceil() as usize;
+        let mut m = 0;
+        for gz in cz.saturating_sub(reach)..=(cz + reach).min(self.nz - 1) {
+            let row = gz * self.nx;
+            for c in row + cx.saturating_sub(reach)..=row + (cx + reach).min(self.nx - 1) {
+                m |= masks[c];
+            }
+        }
+        m
+    }
+
     /// Calls `f(j, r²)` for every point j ≠ `skip` within `radius` of (x, z).
     #[inline]
     pub fn visit<F: FnMut(usize, f64)>(
@@ -133,20 +161,13 @@ pub fn build(
     radius: f64,
     bounds: [f64; 4],
 ) {
-    grid.build(x, z, radius, bounds);
+    // cells of half the radius: a scan of 5×5 such cells covers 100 l² for a disc of πr² ≈ 3.1 r²
+    // against 144 l² with 3×3 cells of side r (r = 4 l), and the tension's wider disc
+    // (r_s = 6 l) scans 196 l² against 400 l²
+    grid.build(x, z, 0.5 * radius, bounds);
     let grid = &*grid;
-    let mut counts = vec![0usize; rows];
-    par::fill(&mut counts, |i| {
-        let mut c = 0;
-        grid.visit(x, z, x[i], z[i], radius, i, |_, _| c += 1);
-        c
-    });
-    fill_rows(list, &counts, radius, |i, row| {
-        let mut k = 0;
-        grid.visit(x, z, x[i], z[i], radius, i, |j, _| {
-            row[k] = j as u32;
-            k += 1;
-        });
+    fill_rows(list, rows, radius, |i, row| {
+        grid.visit(x, z, x[i], z[i], radius, i, |j, _| row.push(j as u32))
     });
 }
 
@@ -154,36 +175,41 @@ pub fn build(
 /// same order (so a sum over `short` of terms that vanish beyond `radius` is bit-identical to
 /// the same sum over `long`). Computed with the expression the kernels use for r.
 pub fn restrict(long: &NeighbourList, x: &[f64], z: &[f64], radius: f64, short: &mut NeighbourList) {
-    let keep = |i: usize, j: u32| {
-        let j = j as usize;
-        let (dx, dz) = (x[j] - x[i], z[j] - z[i]);
-        (dx * dx + dz * dz).sqrt() < radius
-    };
-    let mut counts = vec![0usize; long.rows()];
-    par::fill(&mut counts, |i| long.of(i).iter().filter(|&&j| keep(i, j)).count());
-    fill_rows(short, &counts, radius, |i, row| {
-        for (o, &j) in row.iter_mut().zip(long.of(i).iter().filter(|&&j| keep(i, j))) {
-            *o = j;
+    fill_rows(short, long.rows(), radius, |i, row| {
+        for &j in long.of(i) {
+            let (dx, dz) = (x[j as usize] - x[i], z[j as usize] - z[i]);
+            if (dx * dx + dz * dz).sqrt() < radius {
+                row.push(j);
+            }
         }
     });
 }
 
-/// Lays out `list` with `counts[i]` entries in row i and fills the rows in parallel.
-fn fill_rows(list: &mut NeighbourList, counts: &[usize], radius: f64, fill: impl Fn(usize, &mut [u32]) + Sync + Send) {
+/// Rows of the parallel list builds, per task (small enough to balance two threads).
+const ROWS_PER_TASK: usize = 256;
+
+/// Fills `list` with `rows` rows, `fill(i, out)` appending row i's entries: one pass, ranges of
+/// rows in parallel, each into its own buffer, joined in row order.
+fn fill_rows(list: &mut NeighbourList, rows: usize, radius: f64, fill: impl Fn(usize, &mut Vec<u32>) + Sync + Send) {
+    let parts = par::map_ranges(rows, ROWS_PER_TASK, |lo, hi| {
+        let mut ends = Vec::with_capacity(hi - lo);
+        let mut idx = Vec::new();
+        for i in lo..hi {
+            fill(i, &mut idx);
+            ends.push(idx.len());
+        }
+        (ends, idx)
+    });
     list.start.clear();
-    list.start.reserve(counts.len() + 1);
+    list.start.reserve(rows + 1);
     list.start.push(0);
-    let mut acc = 0;
-    for c in counts {
-        acc += c;
-        list.start.push(acc);
-    }
     list.idx.clear();
-    list.idx.resize(acc, 0);
+    for (ends, idx) in &parts {
+        let base = list.idx.len();
+        list.start.extend(ends.iter().map(|e| base + e));
+        list.idx.extend_from_slice(idx);
+    }
     list.radius = radius;
-    let mut slices = split_rows(&mut list.idx, &list.start);
-    let mut done = vec![(); counts.len()];
-    par::for_each2(&mut slices, &mut done, |i, row, _| fill(i, row));
 }
 
 /// Splits a flat buffer into one disjoint slice per row of the compressed-row offsets `start`
@@ -232,6 +258,13 @@ mod tests {
                 let outer = brute(&x, &z, i, r * (1.0 + 1e-4));
                 for j in &inner { prop_assert!(got.contains(j)); }
                 for j in &got { prop_assert!(outer.contains(j)); }
+            }
+            // the cell masks: a superset of the bits of the points within the radius
+            let mut masks = Vec::new();
+            g.cell_masks(|j| 1 << (j % 64), &mut masks);
+            for i in 0..rows {
+                let m = g.mask_near(&masks, x[i], z[i], 1.5 * r);
+                for j in brute(&x, &z, i, 1.5 * r) { prop_assert!(m & (1 << (j % 64)) != 0); }
             }
             // the restricted list: the long rows' pairs within r/2, in the long rows' order
             let mut s = NeighbourList::default();

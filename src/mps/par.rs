@@ -8,6 +8,23 @@ use rayon::prelude::*;
 /// Chunk length of the deterministic reductions (independent of the thread count).
 const CHUNK: usize = 1024;
 
+/// Runs `f` on a worker thread of the pool, so that the parallel loops inside it are forked
+/// from a worker (a local queue the other worker steals from) instead of each being injected
+/// from outside the pool and waited for on a futex (measured: 650 futex calls per PPE step).
+pub fn in_pool<R: Send, F: FnOnce() -> R + Send>(f: F) -> R {
+    #[cfg(feature = "parallel")]
+    {
+        if rayon::current_thread_index().is_some() {
+            return f();
+        }
+        let mut out = None;
+        rayon::scope(|_| out = Some(f()));
+        out.expect("scope ran its body")
+    }
+    #[cfg(not(feature = "parallel"))]
+    f()
+}
+
 /// `out[i] = f(i)` for every i.
 pub fn fill<T: Send, F: Fn(usize) -> T + Sync + Send>(out: &mut [T], f: F) {
     #[cfg(feature = "parallel")]
@@ -71,6 +88,16 @@ where
         .map(|(k, ((a, b), c))| f(k * CHUNK, a, b, c))
         .collect();
     [parts.iter().map(|p| p[0]).sum(), parts.iter().map(|p| p[1]).sum()]
+}
+
+/// `f(lo, hi)` for consecutive ranges of `chunk` indices covering 0..n, results in range order.
+pub fn map_ranges<T: Send, F: Fn(usize, usize) -> T + Sync + Send>(n: usize, chunk: usize, f: F) -> Vec<T> {
+    let chunks = n.div_ceil(chunk);
+    let part = |c: usize| f(c * chunk, ((c + 1) * chunk).min(n));
+    #[cfg(feature = "parallel")]
+    return (0..chunks).into_par_iter().map(part).collect();
+    #[cfg(not(feature = "parallel"))]
+    return (0..chunks).map(part).collect();
 }
 
 /// Deterministic sum of `f(i)` for i in 0..n.

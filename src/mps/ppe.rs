@@ -13,6 +13,9 @@ pub struct SparseSym {
     pub start: Vec<usize>,
     pub col: Vec<u32>,
     pub val: Vec<f64>,
+    /// Coarse-space hint for [`super::deflation::DeflatedCg`]: row i belongs to aggregate
+    /// `agg[i]` (ids 0..m, or `NO_AGGREGATE`). Empty = none (plain Jacobi-PCG).
+    pub agg: Vec<u32>,
 }
 
 /// A symmetric positive definite linear operator: what a [`LinearSolver`] needs to know of
@@ -23,6 +26,10 @@ pub trait Operator: Sync {
     fn matvec(&self, x: &[f64], y: &mut [f64]);
     /// The diagonal of A (for the Jacobi preconditioner).
     fn diagonal(&self) -> Vec<f64>;
+    /// The assembled matrix, where there is one (a coarse-space solver needs its rows).
+    fn assembled(&self) -> Option<&SparseSym> {
+        None
+    }
     /// y = A x, returning x·y (fused where the operator can; same sum order as `par::sum`).
     fn matvec_dot(&self, x: &[f64], y: &mut [f64]) -> f64 {
         self.matvec(x, y);
@@ -39,6 +46,9 @@ impl Operator for SparseSym {
     }
     fn diagonal(&self) -> Vec<f64> {
         self.diag.clone()
+    }
+    fn assembled(&self) -> Option<&SparseSym> {
+        Some(self)
     }
     fn matvec_dot(&self, x: &[f64], y: &mut [f64]) -> f64 {
         par::fill_sum(y, |off, yc| {

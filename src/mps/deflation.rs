@@ -1,0 +1,414 @@
+//! Deflated conjugate gradients for the pressure Poisson equation (a two-level method: the
+//! smooth error that a diagonal preconditioner is slowest on is removed by an exact solve on a
+//! coarse space of aggregates; Saad, Yeung, Erhel & Guyomarc'h 2000, "A deflated version of
+//! the conjugate gradient algorithm", SIAM J. Sci. Comput. 21, Algorithm 3.2).
+//!
+//! The coarse space is spanned by the indicator vectors `Z` of aggregates (groups of rows; for
+//! the PPE, the particles in one square cell of side `deflation cell` · l0). With
+//! `E = Zᵀ A Z` (small, banded, factored once per solve):
+//! - the warm start is first corrected, `x ← x + Z E⁻¹ Zᵀ (b − A x)`, so `Zᵀ r = 0`;
+//! - each new search direction is `p = z + β p − Z E⁻¹ (A Z)ᵀ z`, A-orthogonal to the
+//!   coarse space, with `z = D⁻¹ r` (Jacobi).
+//!
+//! The iteration count then grows with the aggregate size in particles rather than with the
+//! domain size in particles (measured in the README's benchmark table). Everything is summed
+//! in a fixed order, so the solve is deterministic for any thread count.
+
+use super::par;
+use super::ppe::{JacobiCg, LinearSolver, Operator, SolveStats, SparseSym};
+
+/// Rows outside every aggregate (their `Z` row is zero): free-surface and isolated rows.
+pub const NO_AGGREGATE: u32 = u32::MAX;
+
+/// Deflated, Jacobi-preconditioned CG. Falls back to [`JacobiCg`] for an operator that names
+/// no aggregates. Work arrays are kept between calls.
+#[derive(Default)]
+pub struct DeflatedCg {
+    plain: JacobiCg,
+    r: Vec<f64>,
+    z: Vec<f64>,
+    p: Vec<f64>,
+    q: Vec<f64>,
+    inv_d: Vec<f64>,
+    /// A Z in compressed rows: row i's (aggregate, value) pairs are `az[az_start[i]..az_start[i+1]]`
+    az_start: Vec<usize>,
+    az: Vec<(u32, f64)>,
+    coarse: BandCholesky,
+    mu: Vec<f64>,
+}
+
+impl DeflatedCg {
+    /// `A Z` row by row, and `E = Zᵀ A Z` factored. Returns false if E is not positive
+    /// definite (then the caller falls back to the plain solve).
+    fn setup(&mut self, a: &SparseSym, m: usize) -> bool {
+        let agg = &a.agg[..];
+        let n = a.n();
+        // A Z: row i of A applied to each aggregate's indicator (a few distinct aggregates per row)
+        let mut rows: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n];
+        par::fill(&mut rows, |i| {
+            let mut out: Vec<(u32, f64)> = Vec::with_capacity(8);
+            let mut add = |c: usize, v: f64| {
+                let k = agg[c];
+                if k == NO_AGGREGATE {
+                    return;
+                }
+                match out.iter_mut().find(|e| e.0 == k) {
+                    Some(e) => e.1 += v,
+                    None => out.push((k, v)),
+                }
+            };
+            add(i, a.diag[i]);
+            for e in a.start[i]..a.start[i + 1] {
+                add(a.col[e] as usize, a.val[e]);
+            }
+            out
+        });
+        self.az_start.clear();
+        self.az.clear();
+        self.az_start.push(0);
+        for r in &rows {
+            self.az.extend_from_slice(r);
+            self.az_start.push(self.az.len());
+        }
+        // E = Zᵀ (A Z): row k of E sums the A Z rows of aggregate k; E is symmetric, so only
+        // its lower band (l ≤ k) is kept
+        let mut bw = 0;
+        for (i, r) in rows.iter().enumerate() {
+            let k = agg[i];
+            if k == NO_AGGREGATE {
+                continue;
+            }
+            for &(l, _) in r {
+                if l <= k {
+                    bw = bw.max((k - l) as usize);
+                }
+            }
+        }
+        self.coarse.reset(m, bw);
+        for (i, r) in rows.iter().enumerate() {
+            let k = agg[i];
+            if k == NO_AGGREGATE {
+                continue;
+            }
+            for &(l, v) in r {
+                if l <= k {
+                    self.coarse.add(k as usize, l as usize, v);
+                }
+            }
+        }
+        self.mu.resize(m, 0.0);
+        self.coarse.factor()
+    }
+
+    /// μ = E⁻¹ Zᵀ v (Zᵀ v: the sum of v over each aggregate, in row order).
+    fn coarse_solve_sum(&mut self, agg: &[u32], v: &[f64]) {
+        self.mu.iter_mut().for_each(|x| *x = 0.0);
+        for (i, &k) in agg.iter().enumerate() {
+            if k != NO_AGGREGATE {
+                self.mu[k as usize] += v[i];
+            }
+        }
+        self.coarse.solve(&mut self.mu);
+    }
+
+    /// μ = E⁻¹ (A Z)ᵀ v.
+    fn coarse_solve_az(&mut self, v: &[f64]) {
+        self.mu.iter_mut().for_each(|x| *x = 0.0);
+        for i in 0..v.len() {
+            for &(k, c) in &self.az[self.az_start[i]..self.az_start[i + 1]] {
+                self.mu[k as usize] += c * v[i];
+            }
+        }
+        self.coarse.solve(&mut self.mu);
+    }
+}
+
+impl LinearSolver for DeflatedCg {
+    fn solve(&mut self, op: &dyn Operator, b: &[f64], x: &mut [f64], rel_tol: f64, max_iter: usize) -> SolveStats {
+        let n = op.n();
+        let a = match op.assembled() {
+            Some(a) if a.agg.len() == n => a,
+            _ => return self.plain.solve(op, b, x, rel_tol, max_iter),
+        };
+        let agg = &a.agg[..];
+        let m = agg
+            .iter()
+            .filter(|&&k| k != NO_AGGREGATE)
+            .map(|&k| k as usize + 1)
+            .max()
+            .unwrap_or(0);
+        let bnorm = par::sum(n, |i| b[i] * b[i]).sqrt();
+        if m == 0 || bnorm == 0.0 || !self.setup(a, m) {
+            return self.plain.solve(a, b, x, rel_tol, max_iter);
+        }
+        for v in [&mut self.r, &mut self.z, &mut self.p, &mut self.q, &mut self.inv_d] {
+            v.resize(n, 0.0);
+        }
+        let diag = &a.diag;
+        par::fill(&mut self.inv_d, |i| if diag[i] != 0.0 { 1.0 / diag[i] } else { 1.0 });
+        // coarse correction of the warm start: x ← x + Z E⁻¹ Zᵀ (b − A x)
+        a.matvec(x, &mut self.q);
+        {
+            let q = &self.q;
+            par::fill(&mut self.r, |i| b[i] - q[i]);
+        }
+        let r0 = std::mem::take(&mut self.r);
+        self.coarse_solve_sum(agg, &r0);
+        self.r = r0;
+        {
+            let mu = &self.mu;
+            par::for_each2(x, &mut self.q, |i, xi, _| {
+                if agg[i] != NO_AGGREGATE {
+                    *xi += mu[agg[i] as usize];
+                }
+            });
+        }
+        a.matvec(x, &mut self.q);
+        {
+            let q = &self.q;
+            par::fill(&mut self.r, |i| b[i] - q[i]);
+        }
+        let mut rnorm = par::sum(n, |i| self.r[i] * self.r[i]).sqrt();
+        if rnorm / bnorm <= rel_tol {
+            return SolveStats {
+                iterations: 0,
+                residual: rnorm / bnorm,
+                converged: true,
+            };
+        }
+        {
+            let (r, d) = (&self.r, &self.inv_d);
+            par::fill(&mut self.z, |i| r[i] * d[i]);
+        }
+        let z0 = std::mem::take(&mut self.z);
+        self.coarse_solve_az(&z0);
+        self.z = z0;
+        {
+            let (z, mu) = (&self.z, &self.mu);
+            par::fill(&mut self.p, |i| {
+                z[i] - if agg[i] != NO_AGGREGATE {
+                    mu[agg[i] as usize]
+                } else {
+                    0.0
+                }
+            });
+        }
+        let mut rz = par::sum(n, |i| self.r[i] * self.z[i]);
+        let mut it = 0;
+        while it < max_iter {
+            it += 1;
+            let pq = Operator::matvec_dot(a, &self.p, &mut self.q);
+            if pq <= 0.0 || !pq.is_finite() {
+                break;
+            }
+            let alpha = rz / pq;
+            let [rr, rz_new] = {
+                let (p, q, d) = (&self.p, &self.q, &self.inv_d);
+                par::update3_sum2(x, &mut self.r, &mut self.z, |off, xc, rc, zc| {
+                    let (mut rr, mut rz) = (0.0, 0.0);
+                    for k in 0..xc.len() {
+                        let i = off + k;
+                        xc[k] += alpha * p[i];
+                        rc[k] -= alpha * q[i];
+                        zc[k] = rc[k] * d[i];
+                        rr += rc[k] * rc[k];
+                        rz += rc[k] * zc[k];
+                    }
+                    [rr, rz]
+                })
+            };
+            rnorm = rr.sqrt();
+            if rnorm / bnorm <= rel_tol {
+                break;
+            }
+            let beta = rz_new / rz;
+            rz = rz_new;
+            let z = std::mem::take(&mut self.z);
+            self.coarse_solve_az(&z);
+            self.z = z;
+            let mu = &self.mu;
+            par::for_each2(&mut self.p, &mut self.z, |i, pi, zi| {
+                let c = if agg[i] != NO_AGGREGATE {
+                    mu[agg[i] as usize]
+                } else {
+                    0.0
+                };
+                *pi = *zi + beta * *pi - c;
+            });
+        }
+        let res = rnorm / bnorm;
+        SolveStats {
+            iterations: it,
+            residual: res,
+            converged: res <= rel_tol,
+        }
+    }
+}
+
+/// Cholesky factorisation of a symmetric positive definite band matrix, lower band stored
+/// row by row: `l[k * (bw + 1) + (k − j)]` holds entry (k, j) for k − bw ≤ j ≤ k.
+#[derive(Default)]
+struct BandCholesky {
+    m: usize,
+    bw: usize,
+    l: Vec<f64>,
+}
+
+impl BandCholesky {
+    fn reset(&mut self, m: usize, bw: usize) {
+        self.m = m;
+        self.bw = bw;
+        self.l.clear();
+        self.l.resize(m * (bw + 1), 0.0);
+    }
+
+    #[inline(always)]
+    fn at(&self, k: usize, j: usize) -> usize {
+        k * (self.bw + 1) + (k - j)
+    }
+
+    /// Adds v to entry (k, j), j ≤ k.
+    fn add(&mut self, k: usize, j: usize, v: f64) {
+        let at = self.at(k, j);
+        self.l[at] += v;
+    }
+
+    /// In place, A = L Lᵀ; false if a pivot is not positive.
+    fn factor(&mut self) -> bool {
+        let (m, bw) = (self.m, self.bw);
+        for k in 0..m {
+            let lo = k.saturating_sub(bw);
+            for j in lo..=k {
+                let mut s = self.l[self.at(k, j)];
+                // Σ_{p < j} L_kp L_jp over the band of both rows
+                for p in lo.max(j.saturating_sub(bw))..j {
+                    s -= self.l[self.at(k, p)] * self.l[self.at(j, p)];
+                }
+                if j == k {
+                    if s <= 0.0 || !s.is_finite() {
+                        return false;
+                    }
+                    let at = self.at(k, k);
+                    self.l[at] = s.sqrt();
+                } else {
+                    let at = self.at(k, j);
+                    self.l[at] = s / self.l[self.at(j, j)];
+                }
+            }
+        }
+        true
+    }
+
+    /// y ← A⁻¹ y with the factors.
+    fn solve(&self, y: &mut [f64]) {
+        let (m, bw) = (self.m, self.bw);
+        for k in 0..m {
+            let mut s = y[k];
+            for j in k.saturating_sub(bw)..k {
+                s -= self.l[self.at(k, j)] * y[j];
+            }
+            y[k] = s / self.l[self.at(k, k)];
+        }
+        for k in (0..m).rev() {
+            let mut s = y[k];
+            for j in k + 1..(k + bw + 1).min(m) {
+                s -= self.l[self.at(j, k)] * y[j];
+            }
+            y[k] = s / self.l[self.at(k, k)];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mps::ppe::SparseSym;
+
+    /// 2-D five-point Dirichlet Laplacian on an n × n grid, aggregates of a × a points.
+    fn lap2d(n: usize, a: usize) -> SparseSym {
+        let mut m = SparseSym {
+            start: vec![0],
+            ..Default::default()
+        };
+        let na = n.div_ceil(a);
+        for iz in 0..n {
+            for ix in 0..n {
+                m.diag.push(4.0);
+                for (dx, dz) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
+                    let (jx, jz) = (ix as i64 + dx, iz as i64 + dz);
+                    if jx >= 0 && jz >= 0 && (jx as usize) < n && (jz as usize) < n {
+                        m.col.push((jz as usize * n + jx as usize) as u32);
+                        m.val.push(-1.0);
+                    }
+                }
+                m.start.push(m.col.len());
+                m.agg.push(((iz / a) * na + ix / a) as u32);
+            }
+        }
+        m
+    }
+
+    #[test]
+    fn band_cholesky_solves_a_band_system() {
+        // tridiagonal [−1 4 −1] plus a second band of 0.5: solve against a known x
+        let m = 30;
+        let mut c = BandCholesky::default();
+        c.reset(m, 2);
+        let entry = |k: usize, j: usize| match k - j {
+            0 => 4.0,
+            1 => -1.0,
+            _ => 0.5,
+        };
+        for k in 0..m {
+            for j in k.saturating_sub(2)..=k {
+                c.add(k, j, entry(k, j));
+            }
+        }
+        let xs: Vec<f64> = (0..m).map(|i| (i as f64 * 0.3).cos()).collect();
+        let mut y = vec![0.0; m];
+        for k in 0..m {
+            for j in 0..m {
+                let (hi, lo) = (k.max(j), k.min(j));
+                if hi - lo <= 2 {
+                    y[k] += entry(hi, lo) * xs[j];
+                }
+            }
+        }
+        assert!(c.factor());
+        c.solve(&mut y);
+        let err = y.iter().zip(&xs).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(err < 1e-12, "{err}");
+    }
+
+    /// Same solution as plain Jacobi-PCG to the tolerance, in far fewer iterations on a
+    /// Laplacian whose condition grows with the grid.
+    #[test]
+    fn deflation_matches_jacobi_and_cuts_iterations() {
+        let n = 64;
+        let a = lap2d(n, 8);
+        let xs: Vec<f64> = (0..n * n)
+            .map(|i| ((i % n) as f64 * 0.05).sin() + (i / n) as f64 * 0.01)
+            .collect();
+        let mut b = vec![0.0; n * n];
+        a.matvec(&xs, &mut b);
+        let mut x1 = vec![0.0; n * n];
+        let mut x2 = vec![0.0; n * n];
+        let s1 = JacobiCg::default().solve(&a, &b, &mut x1, 1e-10, 10_000);
+        let s2 = DeflatedCg::default().solve(&a, &b, &mut x2, 1e-10, 10_000);
+        assert!(s1.converged && s2.converged, "{s1:?} {s2:?}");
+        let err = x2.iter().zip(&xs).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
+        assert!(err < 1e-7, "{err}");
+        // measured 200 → 69 (64 aggregates of 8 × 8 points)
+        assert!(s2.iterations * 2 < s1.iterations, "{s1:?} {s2:?}");
+        // rows outside every aggregate are allowed (the free surface's identity rows)
+        let mut a3 = a.clone();
+        for k in 0..n {
+            a3.agg[k] = NO_AGGREGATE;
+        }
+        let mut x3 = vec![0.0; n * n];
+        let s3 = DeflatedCg::default().solve(&a3, &b, &mut x3, 1e-10, 10_000);
+        assert!(s3.converged, "{s3:?}");
+        let err3 = x3.iter().zip(&xs).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
+        assert!(err3 < 1e-7, "{err3}");
+    }
+}
