@@ -678,26 +678,23 @@ impl Solver {
             let w0v = weight(0.0, c.re);
             par::fill(&mut w.rho, |i| {
                 let own = phases[aph[i] as usize].density;
-                if !prm.density_smoothing {
+                // only at an interface: a particle whose neighbours all share its phase keeps
+                // its own density (the common case, tested without any kernel evaluation)
+                if !prm.density_smoothing || nl.of(i).iter().all(|&j| aph[j as usize] == aph[i]) {
                     return own;
                 }
-                let (mut num, mut den, mut mixed) = (own * w0v, w0v, false);
+                let (mut num, mut den) = (own * w0v, w0v);
                 for &j in nl.of(i) {
                     let j = j as usize;
                     let r = ((ax[j] - ax[i]).powi(2) + (az[j] - az[i]).powi(2)).sqrt();
                     let wij = weight(r, c.re);
                     if wij > 0.0 {
                         let rj = phases[aph[j] as usize].density;
-                        mixed |= aph[j] != aph[i];
                         num += rj * wij;
                         den += wij;
                     }
                 }
-                if mixed {
-                    num / den
-                } else {
-                    own
-                }
+                num / den
             });
         }
         for i in 0..nf {
