@@ -17,6 +17,10 @@
 use super::par;
 use super::ppe::{JacobiCg, LinearSolver, Operator, SolveStats, SparseSym};
 
+/// Most aggregates one row of A may touch (a 4 l0 Laplacian row spans at most 3 × 3 cells of
+/// 6 l0; a periodic image adds the far side's).
+const SLOTS: usize = 16;
+
 /// Rows outside every aggregate (their `Z` row is zero): free-surface and isolated rows.
 pub const NO_AGGREGATE: u32 = u32::MAX;
 
@@ -30,67 +34,80 @@ pub struct DeflatedCg {
     p: Vec<f64>,
     q: Vec<f64>,
     inv_d: Vec<f64>,
-    /// A Z in compressed rows: row i's (aggregate, value) pairs are `az[az_start[i]..az_start[i+1]]`
-    az_start: Vec<usize>,
-    az: Vec<(u32, f64)>,
+    /// A Z by rows: row i's (aggregate, value) pairs are `az[i][..az_len[i]]`
+    az: Vec<[(u32, f64); SLOTS]>,
+    az_len: Vec<u8>,
     coarse: BandCholesky,
     mu: Vec<f64>,
 }
 
 impl DeflatedCg {
-    /// `A Z` row by row, and `E = Zᵀ A Z` factored. Returns false if E is not positive
-    /// definite (then the caller falls back to the plain solve).
+    /// `A Z` row by row, and `E = Zᵀ A Z` factored. Returns false if a row touches more than
+    /// [`SLOTS`] aggregates or E is not positive definite (then the caller falls back to the
+    /// plain solve).
     fn setup(&mut self, a: &SparseSym, m: usize) -> bool {
         let agg = &a.agg[..];
         let n = a.n();
-        // A Z: row i of A applied to each aggregate's indicator (a few distinct aggregates per row)
-        let mut rows: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n];
-        par::fill(&mut rows, |i| {
-            let mut out: Vec<(u32, f64)> = Vec::with_capacity(8);
+        // A Z: row i of A applied to each aggregate's indicator (a few distinct aggregates per
+        // row, in fixed slots so the rows fill in parallel without allocating)
+        self.az.resize(n, [(0, 0.0); SLOTS]);
+        self.az_len.resize(n, 0);
+        par::for_each2(&mut self.az, &mut self.az_len, |i, out, len| {
+            let mut k_used = 0usize;
+            let mut last = 0usize;
             let mut add = |c: usize, v: f64| {
                 let k = agg[c];
-                if k == NO_AGGREGATE {
+                if k == NO_AGGREGATE || k_used > SLOTS {
                     return;
                 }
-                match out.iter_mut().find(|e| e.0 == k) {
-                    Some(e) => e.1 += v,
-                    None => out.push((k, v)),
+                // neighbours come in cell-scan order, so the last slot hit is usually the one
+                if last < k_used && out[last].0 == k {
+                    out[last].1 += v;
+                    return;
+                }
+                match out[..k_used].iter().position(|e| e.0 == k) {
+                    Some(p) => {
+                        out[p].1 += v;
+                        last = p;
+                    }
+                    None if k_used < SLOTS => {
+                        out[k_used] = (k, v);
+                        last = k_used;
+                        k_used += 1;
+                    }
+                    None => k_used = SLOTS + 1,
                 }
             };
             add(i, a.diag[i]);
             for e in a.start[i]..a.start[i + 1] {
                 add(a.col[e] as usize, a.val[e]);
             }
-            out
+            *len = k_used.min(SLOTS + 1) as u8;
         });
-        self.az_start.clear();
-        self.az.clear();
-        self.az_start.push(0);
-        for r in &rows {
-            self.az.extend_from_slice(r);
-            self.az_start.push(self.az.len());
+        if self.az_len.iter().any(|&l| l as usize > SLOTS) {
+            return false;
         }
         // E = Zᵀ (A Z): row k of E sums the A Z rows of aggregate k; E is symmetric, so only
         // its lower band (l ≤ k) is kept
         let mut bw = 0;
-        for (i, r) in rows.iter().enumerate() {
+        for i in 0..n {
             let k = agg[i];
             if k == NO_AGGREGATE {
                 continue;
             }
-            for &(l, _) in r {
+            for &(l, _) in &self.az[i][..self.az_len[i] as usize] {
                 if l <= k {
                     bw = bw.max((k - l) as usize);
                 }
             }
         }
         self.coarse.reset(m, bw);
-        for (i, r) in rows.iter().enumerate() {
+        for i in 0..n {
             let k = agg[i];
             if k == NO_AGGREGATE {
                 continue;
             }
-            for &(l, v) in r {
+            for &(l, v) in &self.az[i][..self.az_len[i] as usize] {
                 if l <= k {
                     self.coarse.add(k as usize, l as usize, v);
                 }
@@ -115,7 +132,7 @@ impl DeflatedCg {
     fn coarse_solve_az(&mut self, v: &[f64]) {
         self.mu.iter_mut().for_each(|x| *x = 0.0);
         for i in 0..v.len() {
-            for &(k, c) in &self.az[self.az_start[i]..self.az_start[i + 1]] {
+            for &(k, c) in &self.az[i][..self.az_len[i] as usize] {
                 self.mu[k as usize] += c * v[i];
             }
         }
@@ -156,17 +173,16 @@ impl LinearSolver for DeflatedCg {
         self.coarse_solve_sum(agg, &r0);
         self.r = r0;
         {
-            let mu = &self.mu;
-            par::for_each2(x, &mut self.q, |i, xi, _| {
+            // x += Z μ and r −= (A Z) μ (no second product with A)
+            let (mu, az, az_len) = (&self.mu, &self.az, &self.az_len);
+            par::for_each2(x, &mut self.r, |i, xi, ri| {
                 if agg[i] != NO_AGGREGATE {
                     *xi += mu[agg[i] as usize];
                 }
+                for &(k, c) in &az[i][..az_len[i] as usize] {
+                    *ri -= c * mu[k as usize];
+                }
             });
-        }
-        a.matvec(x, &mut self.q);
-        {
-            let q = &self.q;
-            par::fill(&mut self.r, |i| b[i] - q[i]);
         }
         let mut rnorm = par::sum(n, |i| self.r[i] * self.r[i]).sqrt();
         if rnorm / bnorm <= rel_tol {
