@@ -1,5 +1,9 @@
 //! `slosh`: the offline command line — linear modes, offline runs, benchmark.
 
+/// mimalloc: per-step work arrays are allocated from parallel tasks (README "Benchmark").
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 use clap::{Parser, Subcommand};
 use slosh::case::{layer_specs, Case};
 use slosh::config::Config;
