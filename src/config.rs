@@ -138,7 +138,7 @@ pub struct SolverConfig {
     /// PPE iteration cap. Default 2000. Range [1, 100000].
     pub ppe_max_iter: usize,
     /// Side of the aggregates of the PPE's deflated CG (coarse space: the particles of one
-    /// square cell), in dx. 0 = plain Jacobi-PCG. Default 6. Range 0 or [2, 1000].
+    /// square cell), in dx. 0 = plain Jacobi-PCG. Default 6. Range 0 or [re_lap, 1000].
     pub ppe_deflation_cell: f64,
     /// Density smoothing at interfaces (Eq. 4). Default true.
     pub density_smoothing: bool,
@@ -583,15 +583,15 @@ impl Config {
             "m^2/s",
         )?;
         in_range("solver.ppe_tol", s.ppe_tol, 1e-14, 0.1, false, "")?;
-        if s.ppe_deflation_cell != 0.0 {
-            in_range(
+        // cells no smaller than the Laplacian radius: a row then spans at most 3 × 3 of them
+        // (the deflated CG's slots per row, see `mps::deflation`)
+        let cell = s.ppe_deflation_cell;
+        if cell != 0.0 && !(cell.is_finite() && cell >= s.re_lap && cell <= 1000.0) {
+            return Err(err(
                 "solver.ppe_deflation_cell",
-                s.ppe_deflation_cell,
-                2.0,
-                1000.0,
-                false,
-                "dx (or 0 = off)",
-            )?;
+                cell,
+                format!("0 (off) or a number in [solver.re_lap = {}, 1000] dx", s.re_lap),
+            ));
         }
         if s.ppe_max_iter == 0 || s.ppe_max_iter > 100_000 {
             return Err(err("solver.ppe_max_iter", s.ppe_max_iter, "an integer in [1, 100000]"));
@@ -759,5 +759,12 @@ mod tests {
         let y = "slosh_node:\n  ros__parameters:\n    solver: {re_density: 5.0}\n";
         let e = Config::from_yaml_str(y).unwrap_err();
         assert_eq!(e.key, "solver.re_density");
+        // deflation cells smaller than the Laplacian radius (4 dx by default) are refused; 0 is off
+        let y = "slosh_node:\n  ros__parameters:\n    solver: {ppe_deflation_cell: 3.0}\n";
+        let e = Config::from_yaml_str(y).unwrap_err();
+        assert_eq!(e.key, "solver.ppe_deflation_cell");
+        assert!(e.value == "3" && e.expected.contains("re_lap = 4"), "{e}");
+        let y = "slosh_node:\n  ros__parameters:\n    solver: {ppe_deflation_cell: 0.0}\n";
+        assert!(Config::from_yaml_str(y).is_ok());
     }
 }

@@ -15,11 +15,12 @@
 //! in a fixed order, so the solve is deterministic for any thread count.
 
 use super::par;
-use super::ppe::{JacobiCg, LinearSolver, Operator, SolveStats, SparseSym};
+use super::ppe::{CgVectors, JacobiCg, LinearSolver, Operator, SolveStats, SparseSym};
 
-/// Most aggregates one row of A may touch (a 4 l0 Laplacian row spans at most 3 × 3 cells of
-/// 6 l0; a periodic image adds the far side's).
-const SLOTS: usize = 16;
+/// Most aggregates one row of A may touch: with cells no smaller than the Laplacian radius
+/// (checked by the configuration) a row spans at most 3 × 3 cells, and a periodic image can
+/// add as many on the far side. A row beyond it makes the solve fall back to Jacobi-PCG.
+const SLOTS: usize = 32;
 
 /// Rows outside every aggregate (their `Z` row is zero): free-surface and isolated rows.
 pub const NO_AGGREGATE: u32 = u32::MAX;
@@ -29,19 +30,21 @@ pub const NO_AGGREGATE: u32 = u32::MAX;
 #[derive(Default)]
 pub struct DeflatedCg {
     plain: JacobiCg,
-    r: Vec<f64>,
-    z: Vec<f64>,
-    p: Vec<f64>,
-    q: Vec<f64>,
-    inv_d: Vec<f64>,
-    /// A Z by rows: row i's (aggregate, value) pairs are `az[i][..az_len[i]]`
+    cg: CgVectors,
+    coarse: Coarse,
+}
+
+/// The coarse space of one solve: A Z by rows (row i's (aggregate, value) pairs are
+/// `az[i][..az_len[i]]`), E = Zᵀ A Z factored, and the coarse work vector μ.
+#[derive(Default)]
+struct Coarse {
     az: Vec<[(u32, f64); SLOTS]>,
     az_len: Vec<u8>,
-    coarse: BandCholesky,
+    e: BandCholesky,
     mu: Vec<f64>,
 }
 
-impl DeflatedCg {
+impl Coarse {
     /// `A Z` row by row, and `E = Zᵀ A Z` factored. Returns false if a row touches more than
     /// [`SLOTS`] aggregates or E is not positive definite (then the caller falls back to the
     /// plain solve).
@@ -87,8 +90,9 @@ impl DeflatedCg {
         if self.az_len.iter().any(|&l| l as usize > SLOTS) {
             return false;
         }
-        // E = Zᵀ (A Z): row k of E sums the A Z rows of aggregate k; E is symmetric, so only
-        // its lower band (l ≤ k) is kept
+        // E = Zᵀ (A Z): row k of E sums the A Z rows of aggregate k. Only its lower band is
+        // stored, as the symmetric part ½(E + Eᵀ) (E itself when A is symmetric, as the PPE's
+        // is up to rounding with the pair coefficient)
         let mut bw = 0;
         for i in 0..n {
             let k = agg[i];
@@ -96,47 +100,56 @@ impl DeflatedCg {
                 continue;
             }
             for &(l, _) in &self.az[i][..self.az_len[i] as usize] {
-                if l <= k {
-                    bw = bw.max((k - l) as usize);
-                }
+                bw = bw.max(k.abs_diff(l) as usize);
             }
         }
-        self.coarse.reset(m, bw);
+        self.e.reset(m, bw);
         for i in 0..n {
             let k = agg[i];
             if k == NO_AGGREGATE {
                 continue;
             }
             for &(l, v) in &self.az[i][..self.az_len[i] as usize] {
-                if l <= k {
-                    self.coarse.add(k as usize, l as usize, v);
-                }
+                let (hi, lo) = (k.max(l) as usize, k.min(l) as usize);
+                self.e.add(hi, lo, if hi == lo { v } else { 0.5 * v });
             }
         }
         self.mu.resize(m, 0.0);
-        self.coarse.factor()
+        self.e.factor()
     }
 
     /// μ = E⁻¹ Zᵀ v (Zᵀ v: the sum of v over each aggregate, in row order).
-    fn coarse_solve_sum(&mut self, agg: &[u32], v: &[f64]) {
+    fn solve_sum(&mut self, agg: &[u32], v: &[f64]) {
         self.mu.iter_mut().for_each(|x| *x = 0.0);
         for (i, &k) in agg.iter().enumerate() {
             if k != NO_AGGREGATE {
                 self.mu[k as usize] += v[i];
             }
         }
-        self.coarse.solve(&mut self.mu);
+        self.e.solve(&mut self.mu);
     }
 
     /// μ = E⁻¹ (A Z)ᵀ v.
-    fn coarse_solve_az(&mut self, v: &[f64]) {
+    fn solve_az(&mut self, v: &[f64]) {
         self.mu.iter_mut().for_each(|x| *x = 0.0);
         for i in 0..v.len() {
             for &(k, c) in &self.az[i][..self.az_len[i] as usize] {
                 self.mu[k as usize] += c * v[i];
             }
         }
-        self.coarse.solve(&mut self.mu);
+        self.e.solve(&mut self.mu);
+    }
+}
+
+impl Coarse {
+    /// (Z μ)_i: the coarse value of row i's aggregate (0 outside every aggregate).
+    #[inline(always)]
+    fn at(&self, agg: &[u32], i: usize) -> f64 {
+        if agg[i] != NO_AGGREGATE {
+            self.mu[agg[i] as usize]
+        } else {
+            0.0
+        }
     }
 }
 
@@ -155,109 +168,36 @@ impl LinearSolver for DeflatedCg {
             .max()
             .unwrap_or(0);
         let bnorm = par::sum(n, |i| b[i] * b[i]).sqrt();
-        if m == 0 || bnorm == 0.0 || !self.setup(a, m) {
-            return self.plain.solve(a, b, x, rel_tol, max_iter);
+        let Self { plain, cg, coarse } = self;
+        if m == 0 || bnorm == 0.0 || !coarse.setup(a, m) {
+            return plain.solve(a, b, x, rel_tol, max_iter);
         }
-        for v in [&mut self.r, &mut self.z, &mut self.p, &mut self.q, &mut self.inv_d] {
-            v.resize(n, 0.0);
-        }
-        let diag = &a.diag;
-        par::fill(&mut self.inv_d, |i| if diag[i] != 0.0 { 1.0 / diag[i] } else { 1.0 });
-        // coarse correction of the warm start: x ← x + Z E⁻¹ Zᵀ (b − A x)
-        a.matvec(x, &mut self.q);
+        cg.prepare(&a.diag);
+        // coarse correction of the warm start: x ← x + Z E⁻¹ Zᵀ (b − A x), and r −= (A Z) μ
+        // (no second product with A)
+        cg.residual(a, b, x);
+        coarse.solve_sum(agg, &cg.r);
         {
-            let q = &self.q;
-            par::fill(&mut self.r, |i| b[i] - q[i]);
-        }
-        let r0 = std::mem::take(&mut self.r);
-        self.coarse_solve_sum(agg, &r0);
-        self.r = r0;
-        {
-            // x += Z μ and r −= (A Z) μ (no second product with A)
-            let (mu, az, az_len) = (&self.mu, &self.az, &self.az_len);
-            par::for_each2(x, &mut self.r, |i, xi, ri| {
-                if agg[i] != NO_AGGREGATE {
-                    *xi += mu[agg[i] as usize];
-                }
-                for &(k, c) in &az[i][..az_len[i] as usize] {
-                    *ri -= c * mu[k as usize];
+            let c = &*coarse;
+            par::for_each2(x, &mut cg.r, |i, xi, ri| {
+                *xi += c.at(agg, i);
+                for &(k, v) in &c.az[i][..c.az_len[i] as usize] {
+                    *ri -= v * c.mu[k as usize];
                 }
             });
         }
-        let mut rnorm = par::sum(n, |i| self.r[i] * self.r[i]).sqrt();
-        if rnorm / bnorm <= rel_tol {
-            return SolveStats {
-                iterations: 0,
-                residual: rnorm / bnorm,
-                converged: true,
-            };
-        }
+        // first direction p = z − Z E⁻¹ (A Z)ᵀ z, then p = z + β p − Z E⁻¹ (A Z)ᵀ z
+        cg.precondition();
+        coarse.solve_az(&cg.z);
         {
-            let (r, d) = (&self.r, &self.inv_d);
-            par::fill(&mut self.z, |i| r[i] * d[i]);
+            let (c, z) = (&*coarse, &cg.z);
+            par::update(&mut cg.p, |i, pi| *pi = z[i] - c.at(agg, i));
         }
-        let z0 = std::mem::take(&mut self.z);
-        self.coarse_solve_az(&z0);
-        self.z = z0;
-        {
-            let (z, mu) = (&self.z, &self.mu);
-            par::fill(&mut self.p, |i| {
-                z[i] - if agg[i] != NO_AGGREGATE {
-                    mu[agg[i] as usize]
-                } else {
-                    0.0
-                }
-            });
-        }
-        let mut rz = par::sum(n, |i| self.r[i] * self.z[i]);
-        let mut it = 0;
-        while it < max_iter {
-            it += 1;
-            let pq = Operator::matvec_dot(a, &self.p, &mut self.q);
-            if pq <= 0.0 || !pq.is_finite() {
-                break;
-            }
-            let alpha = rz / pq;
-            let [rr, rz_new] = {
-                let (p, q, d) = (&self.p, &self.q, &self.inv_d);
-                par::update3_sum2(x, &mut self.r, &mut self.z, |off, xc, rc, zc| {
-                    let (mut rr, mut rz) = (0.0, 0.0);
-                    for k in 0..xc.len() {
-                        let i = off + k;
-                        xc[k] += alpha * p[i];
-                        rc[k] -= alpha * q[i];
-                        zc[k] = rc[k] * d[i];
-                        rr += rc[k] * rc[k];
-                        rz += rc[k] * zc[k];
-                    }
-                    [rr, rz]
-                })
-            };
-            rnorm = rr.sqrt();
-            if rnorm / bnorm <= rel_tol {
-                break;
-            }
-            let beta = rz_new / rz;
-            rz = rz_new;
-            let z = std::mem::take(&mut self.z);
-            self.coarse_solve_az(&z);
-            self.z = z;
-            let mu = &self.mu;
-            par::for_each2(&mut self.p, &mut self.z, |i, pi, zi| {
-                let c = if agg[i] != NO_AGGREGATE {
-                    mu[agg[i] as usize]
-                } else {
-                    0.0
-                };
-                *pi = *zi + beta * *pi - c;
-            });
-        }
-        let res = rnorm / bnorm;
-        SolveStats {
-            iterations: it,
-            residual: res,
-            converged: res <= rel_tol,
-        }
+        cg.iterate(a, x, bnorm, rel_tol, max_iter, |z, p, beta| {
+            coarse.solve_az(z);
+            let c = &*coarse;
+            par::update(p, |i, pi| *pi = z[i] + beta * *pi - c.at(agg, i));
+        })
     }
 }
 
@@ -289,11 +229,13 @@ impl BandCholesky {
         self.l[at] += v;
     }
 
-    /// In place, A = L Lᵀ; false if a pivot is not positive.
+    /// In place, A = L Lᵀ; false if a pivot is not positive, or below 1e-12 of its diagonal
+    /// entry (E numerically singular).
     fn factor(&mut self) -> bool {
         let (m, bw) = (self.m, self.bw);
         for k in 0..m {
             let lo = k.saturating_sub(bw);
+            let d0 = self.l[self.at(k, k)];
             for j in lo..=k {
                 let mut s = self.l[self.at(k, j)];
                 // Σ_{p < j} L_kp L_jp over the band of both rows
@@ -301,7 +243,7 @@ impl BandCholesky {
                     s -= self.l[self.at(k, p)] * self.l[self.at(j, p)];
                 }
                 if j == k {
-                    if s <= 0.0 || !s.is_finite() {
+                    if s <= 1e-12 * d0 || !s.is_finite() {
                         return false;
                     }
                     let at = self.at(k, k);

@@ -73,7 +73,7 @@ pub struct Params {
     /// Iteration cap of the PPE solve (default 2000).
     pub ppe_max_iter: usize,
     /// Aggregate side of the deflated CG ([`deflation`]), in dx; 0 = plain Jacobi-PCG
-    /// (default 6).
+    /// (default 6; the configuration keeps it at least `re_lap`).
     pub deflation_cell: f64,
     /// Density smoothing (Eq. 4) at interfaces (default on).
     pub density_smoothing: bool,
@@ -644,7 +644,7 @@ impl Solver {
     ///    (Eqs. 10–16). `u* = uⁿ + Δt a`, `r* = rⁿ + Δt u*`.
     /// 2. At r*: ghosts and neighbours; number density n* (Eq. 6); free surface
     ///    (Eqs. 18–19); divergence of u* (Eq. 7); the PPE (Eq. 17) with P = 0 on the free
-    ///    surface, solved by preconditioned CG warm-started from Pⁿ.
+    ///    surface, solved by deflated CG ([`deflation`]) warm-started from Pⁿ.
     /// 3. Pressure gradient (Eq. 5, with P_min) and the correction
     ///    `u = u* − (Δt/ρ_i)∇P`, `r = r* + Δt (u − u*)`.
     pub fn step(&mut self, kin: &Kinematics, dt: f64) -> StepStats {
@@ -728,7 +728,7 @@ impl Solver {
                 let links = &w.links;
                 w.grid.cell_masks(
                     |j| {
-                        let s = if j < nf { j } else { links[j - nf].src as usize };
+                        let s = walls::source(links, nf, j);
                         let fs = if !known || prev[s] { SURFACE_BIT } else { 0 };
                         phase_bit(aph[j]) | fs
                     },
@@ -877,7 +877,7 @@ impl Solver {
                             let r = ((ax[j] - ax[i]).powi(2) + (az[j] - az[i]).powi(2)).sqrt();
                             if wendland && r < c.re_w {
                                 nw += kernel::wendland(r, c.re_w);
-                                let m = if j < nf { j } else { links[j - nf].src as usize };
+                                let m = walls::source(links, nf, j);
                                 near_surface |= surf[m];
                             }
                             let wij = weight(r, c.re_lap);
@@ -887,11 +887,7 @@ impl Solver {
                             nlap += wij;
                             srx += (ax[j] - ax[i]) * wij;
                             srz += (az[j] - az[i]) * wij;
-                            let rj = if j < nf {
-                                rho[j]
-                            } else {
-                                rho[links[j - nf].src as usize]
-                            };
+                            let rj = rho[walls::source(links, nf, j)];
                             let wij = wij
                                 * if prm.variable_density_ppe {
                                     2.0 / (rho[i] + rj)
@@ -1587,12 +1583,6 @@ fn corrected_gradient(
     }
 }
 
-/// CCSF force per unit volume on fluid particle `i` (Eqs. 10–16), summed over the
-/// interfaces its phase belongs to (at most two: the one on top of its layer and the one
-/// below). One pass over the points within r_s (found in `grid`, whose ghosts reach r_s) feeds
-/// the Gaussian sums of both; a particle with no particle of a partner phase within r_s and no
-/// free surface to consider costs no exponential at all.
-#[allow(clippy::too_many_arguments)]
 /// The deflated CG's aggregates (see [`deflation`]): the coupled particles binned in square
 /// cells of side `cell` (m), numbered in cell order (z-major, so E = Zᵀ A Z is banded);
 /// free-surface and uncoupled rows belong to none. `cell` = 0: no aggregates.
@@ -1605,12 +1595,10 @@ fn aggregates(x: &[f64], z: &[f64], surf: &[bool], rows: &[(f64, f64, f64, usize
     let lo = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
     let (x0, z0) = (lo(x), lo(z));
     let hi = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let ncx = (((hi - x0) / cell) as usize + 1).min(1 << 16);
-    let key = |i: usize| {
-        let cx = (((x[i] - x0) / cell) as usize).min(ncx - 1);
-        let cz = (((z[i] - z0) / cell) as usize).min(1 << 16);
-        cz * ncx + cx
-    };
+    // clamped in f64 first, so a stray (huge or non-finite) coordinate cannot overflow
+    let cells = |v: f64| (v / cell).clamp(0.0, 65535.0) as usize;
+    let ncx = cells(hi - x0) + 1;
+    let key = |i: usize| cells(z[i] - z0) * ncx + cells(x[i] - x0).min(ncx - 1);
     let mut keys: Vec<usize> = (0..x.len()).filter(|&i| coupled(i)).map(key).collect();
     keys.sort_unstable();
     keys.dedup();
@@ -1632,6 +1620,12 @@ fn phase_bit(p: u8) -> u64 {
     1 << (p as u32).min(62)
 }
 
+/// CCSF force per unit volume on fluid particle `i` (Eqs. 10–16), summed over the
+/// interfaces its phase belongs to (at most two: the one on top of its layer and the one
+/// below). One pass over the points within r_s (found in `grid`, whose ghosts reach r_s) feeds
+/// the Gaussian sums of both; a particle with no partner phase near (cell mask `near`) and no
+/// free-surface particle near last step costs no exponential at all.
+#[allow(clippy::too_many_arguments)]
 fn tension_force(
     i: usize,
     ax: &[f64],
@@ -1665,10 +1659,11 @@ fn tension_force(
     if mine.is_empty() {
         return [0.0; 2];
     }
-    // The free-surface term only where a free-surface particle (of the last step) is near:
-    // deeper down the support is full (void fraction below the 0.02 cut-off below). A partner
-    // phase only where the cell mask shows one near (a superset of "within r_s"); whether one
-    // is really within r_s is found in the main pass.
+    // The free-surface term only where a free-surface particle (of the last step) is near: an
+    // approximation, since deeper down the void fraction is normally below the 0.02 cut-off
+    // below, but a local deficit of about 2 % of n⁰ could pass it (outputs were bit-identical
+    // with and without the skip on peer_sway 2 s and the Molin roll 1 s). The partner phases are
+    // exact: a phase the cell mask does not show near has no point within r_s.
     let has_free_surface = near & SURFACE_BIT != 0 && mine.iter().any(|m| m.1.is_none());
     let maybe: [bool; 2] =
         std::array::from_fn(|k| mine.get(k).and_then(|m| m.1).is_some_and(|q| near & phase_bit(q) != 0));

@@ -25,7 +25,8 @@ impl NeighbourList {
     }
 }
 
-/// Uniform grid of cells of side ≥ radius holding point indices sorted by cell.
+/// Uniform grid of square cells holding point indices sorted by cell (of side half the list
+/// radius as [`build`] makes it; any radius can be visited).
 #[derive(Clone, Debug, Default)]
 pub struct CellGrid {
     x0: f64,
@@ -161,9 +162,9 @@ pub fn build(
     radius: f64,
     bounds: [f64; 4],
 ) {
-    // cells of half the radius: a scan of 5×5 such cells covers 100 l² for a disc of πr² ≈ 3.1 r²
+    // cells of half the radius: a scan of 5×5 such cells covers 100 l² for a disc of πr² ≈ 50 l²
     // against 144 l² with 3×3 cells of side r (r = 4 l), and the tension's wider disc
-    // (r_s = 6 l) scans 196 l² against 400 l²
+    // (r_s = 6 l) scans 196 l² against 400 l² (one ring more where r_s/side rounds up)
     grid.build(x, z, 0.5 * radius, bounds);
     let grid = &*grid;
     fill_rows(list, rows, radius, |i, row| {

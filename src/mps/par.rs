@@ -8,19 +8,13 @@ use rayon::prelude::*;
 /// Chunk length of the deterministic reductions (independent of the thread count).
 const CHUNK: usize = 1024;
 
-/// Runs `f` on a worker thread of the pool, so that the parallel loops inside it are forked
-/// from a worker (a local queue the other worker steals from) instead of each being injected
-/// from outside the pool and waited for on a futex (measured: 650 futex calls per PPE step).
+/// Runs `f` on a worker thread of the pool (directly if already on one), so that the parallel
+/// loops inside it are forked from a worker's queue, where the other workers steal them,
+/// instead of each being injected from outside the pool and waited for on a futex (measured:
+/// 650 futex calls per step).
 pub fn in_pool<R: Send, F: FnOnce() -> R + Send>(f: F) -> R {
     #[cfg(feature = "parallel")]
-    {
-        if rayon::current_thread_index().is_some() {
-            return f();
-        }
-        let mut out = None;
-        rayon::scope(|_| out = Some(f()));
-        out.expect("scope ran its body")
-    }
+    return rayon::scope(|_| f());
     #[cfg(not(feature = "parallel"))]
     f()
 }
@@ -31,6 +25,14 @@ pub fn fill<T: Send, F: Fn(usize) -> T + Sync + Send>(out: &mut [T], f: F) {
     out.par_iter_mut().enumerate().for_each(|(i, o)| *o = f(i));
     #[cfg(not(feature = "parallel"))]
     out.iter_mut().enumerate().for_each(|(i, o)| *o = f(i));
+}
+
+/// `f(i, &mut out[i])` for every i.
+pub fn update<T: Send, F: Fn(usize, &mut T) + Sync + Send>(out: &mut [T], f: F) {
+    #[cfg(feature = "parallel")]
+    out.par_iter_mut().enumerate().for_each(|(i, o)| f(i, o));
+    #[cfg(not(feature = "parallel"))]
+    out.iter_mut().enumerate().for_each(|(i, o)| f(i, o));
 }
 
 /// `f(i, &mut a[i], &mut b[i])` for every i.

@@ -100,58 +100,59 @@ pub trait LinearSolver: Send + Sync {
     fn solve(&mut self, a: &dyn Operator, b: &[f64], x: &mut [f64], rel_tol: f64, max_iter: usize) -> SolveStats;
 }
 
-/// Conjugate gradients with the Jacobi (diagonal) preconditioner. Work vectors are kept
-/// between calls.
+/// Work vectors of the preconditioned CG iterations, kept between solves, and the iteration
+/// loop shared by [`JacobiCg`] and [`super::deflation::DeflatedCg`].
 #[derive(Default)]
-pub struct JacobiCg {
-    r: Vec<f64>,
-    z: Vec<f64>,
-    p: Vec<f64>,
-    q: Vec<f64>,
-    inv_d: Vec<f64>,
+pub(crate) struct CgVectors {
+    pub r: Vec<f64>,
+    pub z: Vec<f64>,
+    pub p: Vec<f64>,
+    pub q: Vec<f64>,
+    pub inv_d: Vec<f64>,
 }
 
-impl LinearSolver for JacobiCg {
-    fn solve(&mut self, a: &dyn Operator, b: &[f64], x: &mut [f64], rel_tol: f64, max_iter: usize) -> SolveStats {
-        let n = a.n();
-        let diag = a.diagonal();
+impl CgVectors {
+    /// Sizes the vectors for n rows and sets the Jacobi preconditioner D⁻¹ from `diag`.
+    pub fn prepare(&mut self, diag: &[f64]) {
         for v in [&mut self.r, &mut self.z, &mut self.p, &mut self.q, &mut self.inv_d] {
-            v.resize(n, 0.0);
+            v.resize(diag.len(), 0.0);
         }
         par::fill(&mut self.inv_d, |i| if diag[i] != 0.0 { 1.0 / diag[i] } else { 1.0 });
-        let bnorm = par::sum(n, |i| b[i] * b[i]).sqrt();
-        if bnorm == 0.0 {
-            x.iter_mut().for_each(|v| *v = 0.0);
-            return SolveStats {
-                iterations: 0,
-                residual: 0.0,
-                converged: true,
-            };
-        }
+    }
+
+    /// r = b − A x; returns ‖r‖.
+    pub fn residual(&mut self, a: &dyn Operator, b: &[f64], x: &[f64]) -> f64 {
         a.matvec(x, &mut self.q);
-        {
-            let q = &self.q;
-            par::fill(&mut self.r, |i| b[i] - q[i]);
-        }
+        let q = &self.q;
+        par::fill(&mut self.r, |i| b[i] - q[i]);
+        par::sum(b.len(), |i| self.r[i] * self.r[i]).sqrt()
+    }
+
+    /// z = D⁻¹ r.
+    pub fn precondition(&mut self) {
+        let (r, d) = (&self.r, &self.inv_d);
+        par::fill(&mut self.z, |i| r[i] * d[i]);
+    }
+
+    /// CG iterations from the residual r, z = D⁻¹ r and a first direction p, until
+    /// ‖r‖/‖b‖ ≤ `rel_tol` or `max_iter`; `direction(z, p, β)` makes the next direction from z
+    /// (p = z + βp for plain CG). Three passes per iteration: q = A p with p·q; the x, r, z
+    /// updates with |r|² and r·z; the new direction.
+    pub fn iterate(
+        &mut self,
+        a: &dyn Operator,
+        x: &mut [f64],
+        bnorm: f64,
+        rel_tol: f64,
+        max_iter: usize,
+        mut direction: impl FnMut(&[f64], &mut [f64], f64),
+    ) -> SolveStats {
+        let n = x.len();
+        let mut rz = par::sum(n, |i| self.r[i] * self.z[i]);
         let mut rnorm = par::sum(n, |i| self.r[i] * self.r[i]).sqrt();
         let mut it = 0;
-        if rnorm / bnorm <= rel_tol {
-            return SolveStats {
-                iterations: 0,
-                residual: rnorm / bnorm,
-                converged: true,
-            };
-        }
-        {
-            let (r, d) = (&self.r, &self.inv_d);
-            par::fill(&mut self.z, |i| r[i] * d[i]);
-        }
-        self.p.copy_from_slice(&self.z);
-        let mut rz = par::sum(n, |i| self.r[i] * self.z[i]);
-        while it < max_iter {
+        while it < max_iter && rnorm / bnorm > rel_tol {
             it += 1;
-            // three passes per iteration: q = A p with p·q; the x, r, z updates with |r|² and
-            // r·z; the new direction
             let pq = a.matvec_dot(&self.p, &mut self.q);
             if pq <= 0.0 || !pq.is_finite() {
                 break; // lost positive definiteness (should not happen); keep the best x
@@ -178,7 +179,7 @@ impl LinearSolver for JacobiCg {
             }
             let beta = rz_new / rz;
             rz = rz_new;
-            par::for_each2(&mut self.p, &mut self.z, |_, pi, zi| *pi = *zi + beta * *pi);
+            direction(&self.z, &mut self.p, beta);
         }
         let res = rnorm / bnorm;
         SolveStats {
@@ -186,6 +187,36 @@ impl LinearSolver for JacobiCg {
             residual: res,
             converged: res <= rel_tol,
         }
+    }
+}
+
+/// Conjugate gradients with the Jacobi (diagonal) preconditioner. Work vectors are kept
+/// between calls.
+#[derive(Default)]
+pub struct JacobiCg {
+    cg: CgVectors,
+}
+
+impl LinearSolver for JacobiCg {
+    fn solve(&mut self, a: &dyn Operator, b: &[f64], x: &mut [f64], rel_tol: f64, max_iter: usize) -> SolveStats {
+        let n = a.n();
+        let bnorm = par::sum(n, |i| b[i] * b[i]).sqrt();
+        if bnorm == 0.0 {
+            x.iter_mut().for_each(|v| *v = 0.0);
+            return SolveStats {
+                iterations: 0,
+                residual: 0.0,
+                converged: true,
+            };
+        }
+        let cg = &mut self.cg;
+        cg.prepare(&a.diagonal());
+        cg.residual(a, b, x);
+        cg.precondition();
+        cg.p.copy_from_slice(&cg.z);
+        cg.iterate(a, x, bnorm, rel_tol, max_iter, |z, p, beta| {
+            par::update(p, |i, pi| *pi = z[i] + beta * *pi)
+        })
     }
 }
 

@@ -34,6 +34,16 @@ pub struct GhostLink {
     pub dr: [f64; 2],
 }
 
+/// The fluid particle point j stands for: itself (j < nf) or a ghost's source.
+#[inline(always)]
+pub fn source(links: &[GhostLink], nf: usize, j: usize) -> usize {
+    if j < nf {
+        j
+    } else {
+        links[j - nf].src as usize
+    }
+}
+
 impl GhostLink {
     /// Per component, the sign a free-slip image gives its source's velocity: −1 for the
     /// wall-normal component of each wall the mirror crosses, +1 otherwise (a periodic image

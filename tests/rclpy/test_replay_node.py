@@ -264,7 +264,7 @@ def test_i_harmonic_roll_interfaces_oscillate_at_the_forcing_frequency(harmonic_
     print(msg)
     ok = (all(abs(f - W_ROLL) <= 0.03 * W_ROLL for f in freq[1:]) and amp[1] > amp[0] and amp[2] > amp[0])
     if not ok:
-        pytest.xfail(f"solver physics (issue 2, being reworked): {msg}")
+        pytest.xfail(f"solver physics at the replay's dx (README 'What still fails'): {msg}")
     assert ok
 
 
