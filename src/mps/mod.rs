@@ -758,8 +758,7 @@ impl Solver {
                 }
                 let mut a = [coef * vx / rho[i] + fx[i], coef * vz / rho[i] + fz[i]];
                 if tension_on {
-                    let near = grid.mask_near(near_masks, ax[i], az[i], c.rs + NEAR_MARGIN * l0);
-                    let s = tension_force(i, ax, az, aph, grid, interfaces, c.rs, l0, near);
+                    let s = tension_force(i, ax, az, aph, grid, near_masks, interfaces, c.rs, l0);
                     a[0] += s[0] / rho[i];
                     a[1] += s[1] / rho[i];
                 }
@@ -1376,12 +1375,10 @@ impl Solver {
         // a periodic image is its source particle (it takes part with the source's share); a
         // wall mirror is the wall (none)
         let share = |j: usize| {
-            if j < nf {
-                a[j]
-            } else if links[j - nf].vel_sign > 0.0 {
-                a[links[j - nf].src as usize]
-            } else {
+            if j >= nf && links[j - nf].vel_sign < 0.0 {
                 0.0
+            } else {
+                a[walls::source(links, nf, j)]
             }
         };
         // per particle: the velocity change and the sum of its exchange coefficients over m_i
@@ -1599,15 +1596,13 @@ fn aggregates(x: &[f64], z: &[f64], surf: &[bool], rows: &[(f64, f64, f64, usize
     let cells = |v: f64| (v / cell).clamp(0.0, 65535.0) as usize;
     let ncx = cells(hi - x0) + 1;
     let key = |i: usize| cells(z[i] - z0) * ncx + cells(x[i] - x0).min(ncx - 1);
-    let mut keys: Vec<usize> = (0..x.len()).filter(|&i| coupled(i)).map(key).collect();
+    let own: Vec<Option<usize>> = (0..x.len()).map(|i| coupled(i).then(|| key(i))).collect();
+    let mut keys: Vec<usize> = own.iter().flatten().copied().collect();
     keys.sort_unstable();
     keys.dedup();
-    agg.extend((0..x.len()).map(|i| {
-        if coupled(i) {
-            keys.binary_search(&key(i)).expect("key listed") as u32
-        } else {
-            deflation::NO_AGGREGATE
-        }
+    agg.extend(own.iter().map(|k| match k {
+        Some(k) => keys.binary_search(k).expect("key listed") as u32,
+        None => deflation::NO_AGGREGATE,
     }));
 }
 
@@ -1623,8 +1618,8 @@ fn phase_bit(p: u8) -> u64 {
 /// CCSF force per unit volume on fluid particle `i` (Eqs. 10–16), summed over the
 /// interfaces its phase belongs to (at most two: the one on top of its layer and the one
 /// below). One pass over the points within r_s (found in `grid`, whose ghosts reach r_s) feeds
-/// the Gaussian sums of both; a particle with no partner phase near (cell mask `near`) and no
-/// free-surface particle near last step costs no exponential at all.
+/// the Gaussian sums of both; a particle with no partner phase near (cell masks `near_masks`)
+/// and no free-surface particle near last step costs no exponential at all.
 #[allow(clippy::too_many_arguments)]
 fn tension_force(
     i: usize,
@@ -1632,10 +1627,10 @@ fn tension_force(
     az: &[f64],
     aph: &[u8],
     grid: &CellGrid,
+    near_masks: &[u64],
     interfaces: &[Interface],
     rs: f64,
     l0: f64,
-    near: u64,
 ) -> [f64; 2] {
     let pi = aph[i];
     // (σ, partner phase; None = the gas above the free surface) of the interfaces of phase pi;
@@ -1659,6 +1654,7 @@ fn tension_force(
     if mine.is_empty() {
         return [0.0; 2];
     }
+    let near = grid.mask_near(near_masks, ax[i], az[i], rs + NEAR_MARGIN * l0);
     // The free-surface term only where a free-surface particle (of the last step) is near: an
     // approximation, since deeper down the void fraction is normally below the 0.02 cut-off
     // below, but a local deficit of about 2 % of n⁰ could pass it (outputs were bit-identical

@@ -101,16 +101,20 @@ impl CellGrid {
     /// The union of `masks` over the cells [`Self::visit`] scans for `radius` about (x, z): a
     /// superset of the bits of the points within `radius` (a cheap "is there any ... near").
     pub fn mask_near(&self, masks: &[u64], px: f64, pz: f64, radius: f64) -> u64 {
+        self.scan_rows(px, pz, radius)
+            .flat_map(|cells| masks[cells].iter())
+            .fold(0, |m, &b| m | b)
+    }
+
+    /// The cells within reach of `radius` about (x, z), one grid row at a time: each item is
+    /// the row's range of cell indices (cells of one grid row are consecutive).
+    #[inline]
+    fn scan_rows(&self, px: f64, pz: f64, radius: f64) -> impl Iterator<Item = std::ops::Range<usize>> + '_ {
         let (cx, cz) = self.cell_coords(px, pz);
         let reach = (radius * self.inv).ceil() as usize;
-        let mut m = 0;
-        for gz in cz.saturating_sub(reach)..=(cz + reach).min(self.nz - 1) {
-            let row = gz * self.nx;
-            for c in row + cx.saturating_sub(reach)..=row + (cx + reach).min(self.nx - 1) {
-                m |= masks[c];
-            }
-        }
-        m
+        let (lo, hi) = (cx.saturating_sub(reach), (cx + reach).min(self.nx - 1));
+        (cz.saturating_sub(reach)..=(cz + reach).min(self.nz - 1))
+            .map(move |gz| gz * self.nx + lo..gz * self.nx + hi + 1)
     }
 
     /// Calls `f(j, r²)` for every point j ≠ `skip` within `radius` of (x, z).
@@ -129,13 +133,12 @@ impl CellGrid {
             return;
         }
         let r2max = radius * radius;
-        let (cx, cz) = self.cell_coords(px, pz);
-        let reach = (radius * self.inv).ceil() as usize;
-        for gz in cz.saturating_sub(reach)..=(cz + reach).min(self.nz - 1) {
-            let row = gz * self.nx;
-            let lo = self.cell_start[row + cx.saturating_sub(reach)] as usize;
-            let hi = self.cell_start[row + (cx + reach).min(self.nx - 1) + 1] as usize;
-            // cells of one grid row are contiguous in `sorted`
+        for cells in self.scan_rows(px, pz, radius) {
+            // the points of one grid row's cells are contiguous in `sorted`
+            let (lo, hi) = (
+                self.cell_start[cells.start] as usize,
+                self.cell_start[cells.end] as usize,
+            );
             for &j in &self.sorted[lo..hi] {
                 let j = j as usize;
                 if j == skip {
