@@ -1,4 +1,35 @@
-// Stability diagnostics (development aid): prints kinetic energy and the fastest particle.
+//! Stability diagnostics, a development aid. Steps one case with the solver's own time step
+//! (without the output-time clipping of `slosh run`) and prints, every 0.25 s of simulated time
+//! and at a divergence, the energy, the phases' centroids and the fastest particle. The
+//! divergence traces and dam-break measurements in CHANGELOG.md were made with it.
+//!
+//! Run it with a configuration file and a simulated duration in s (default 5):
+//!
+//! ```text
+//! cargo run --release --example diag -- config/molin_roll.yaml 10
+//! TRACK=120 FROM=5 EVERY=0.1 cargo run --release --example diag -- config/molin_roll.yaml 6
+//! ```
+//!
+//! Each report line holds:
+//! - `E`: kinetic plus potential energy per particle, J/kg (potential 9.81 z), relative to the
+//!   first report;
+//! - `dz/mm`: each phase's centroid height change since the first report, mm;
+//! - `front`: the largest x of the particles below z = 2 dx, plus dx/2 (the dam-break front), m;
+//! - `t` (s), `ke/N` (kinetic energy per particle, J/kg), `vmax` (m/s) with the fastest particle's
+//!   index, position (m), phase and free-surface flag;
+//! - `nsurf`: free-surface particles in the last step; `it`: mean PPE iterations since the last
+//!   report; `coll`: collisions in the last step.
+//!
+//! Environment variables:
+//! - `PATCH=cx,cz,half`: phase 1 inside the square |x − cx| < half, |z − cz| < half, phase 0
+//!   outside (validation row f's patch);
+//! - `DAM=a`: keep only the particles with x < a (validation row g's column);
+//! - `FROM=t`: first report at t s (default 0);
+//! - `EVERY=s`: report interval in s (default 0.25);
+//! - `TRACK=k`: also print particle k after every step from `FROM` on (position in units of dx,
+//!   velocity, pressure, free-surface flag, PPE iterations, collisions);
+//! - `DUMP=t` or `DUMP=t1,t2,...`: write x, z, u, w, p and the free-surface flag of every particle
+//!   at that time to /tmp/dump.csv (with several times, /tmp/dump_<t>.csv each).
 use slosh::case::Case;
 use slosh::config::Config;
 fn main() {
@@ -137,4 +168,3 @@ fn main() {
         }
     }
 }
-// (dump) set DUMP=t to write /tmp/dump.csv at that time

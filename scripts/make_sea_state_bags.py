@@ -3,7 +3,8 @@
 zstd-compressed chunks plus metadata.yaml, version 9), with the `rosbags` writer.
 
 Run with the test venv (scripts/setup_test_env.sh):   .venv/bin/python scripts/make_sea_state_bags.py
-Deterministic: the same script gives the same message contents (fixed seed). Each bag < 1 MB.
+Deterministic: the same script gives the same message contents (fixed seed, no BLAS; see
+the note above ramp()). Each bag < 1 MB.
 
 Conventions (REP-103 / REP-105)
 -------------------------------
@@ -82,56 +83,91 @@ QOS = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability.VOLAT
           QosLiveliness.AUTOMATIC, INF, False)
 
 
+# The arithmetic below is plain Python floats and the `math` module, one sample at a time, with
+# each sum over the JONSWAP components taken by math.fsum (correctly rounded, so independent of
+# the order of the terms). No BLAS: the matrix-vector products this used to take with numpy `@`
+# go through OpenBLAS, whose kernel (chosen at run time per CPU) orders the sum differently, so
+# the bag differed in the last bits from machine to machine. numpy is used only for the seeded
+# random numbers (PCG64, bit-exact everywhere), np.linspace / np.arange (elementwise IEEE
+# products and sums) and as the container. What can still differ between machines is libm's
+# last bit in sin/cos/exp/pow (glibc picks FMA or non-FMA variants at run time), so
+# tests/rclpy/test_sea_state_bags.py compares the regenerated floats with a stated tolerance and
+# everything else exactly.
+
+
 def ramp(t):
-    return np.where(t < RAMP_S, 0.5 * (1 - np.cos(np.pi * np.clip(t, 0, RAMP_S) / RAMP_S)), 1.0)
+    if t >= RAMP_S:
+        return 1.0
+    return 0.5 * (1 - math.cos(math.pi * max(t, 0.0) / RAMP_S))
 
 
 def dramp(t):
-    return np.where(t < RAMP_S, 0.5 * np.pi / RAMP_S * np.sin(np.pi * np.clip(t, 0, RAMP_S) / RAMP_S), 0.0)
+    if t >= RAMP_S:
+        return 0.0
+    return 0.5 * math.pi / RAMP_S * math.sin(math.pi * max(t, 0.0) / RAMP_S)
 
 
 def harmonic(t):
     """(phi, dphi, y, dy) of bag (a)."""
     a = math.radians(A_ROLL_DEG)
-    s, c = np.sin(W_ROLL_A * t), np.cos(W_ROLL_A * t)
-    phi = a * ramp(t) * s
-    dphi = a * (dramp(t) * s + ramp(t) * W_ROLL_A * c)
-    z = np.zeros_like(t)
-    return phi, dphi, z, z
+    phi, dphi = [], []
+    for tk in np.asarray(t, dtype=float).tolist():
+        s, c = math.sin(W_ROLL_A * tk), math.cos(W_ROLL_A * tk)
+        r, dr = ramp(tk), dramp(tk)
+        phi.append(a * r * s)
+        dphi.append(a * (dr * s + r * W_ROLL_A * c))
+    z = np.zeros(len(phi))
+    return np.array(phi), np.array(dphi), z, z
 
 
 def jonswap(w):
     wp = 2 * math.pi / TP
-    sigma = np.where(w <= wp, 0.07, 0.09)
-    r = np.exp(-((w - wp) ** 2) / (2 * sigma**2 * wp**2))
-    return (1 - 0.287 * math.log(GAMMA)) * 5 / 16 * HS**2 * wp**4 * w**-5 * np.exp(-1.25 * (wp / w) ** 4) * GAMMA**r
+    sigma = 0.07 if w <= wp else 0.09
+    r = math.exp(-((w - wp) ** 2) / (2 * sigma**2 * wp**2))
+    return ((1 - 0.287 * math.log(GAMMA)) * 5 / 16 * HS**2 * wp**4 * w**-5
+            * math.exp(-1.25 * (wp / w) ** 4) * GAMMA**r)
 
 
 def components():
     rng = np.random.default_rng(SEED)
-    edges = np.linspace(W_MIN, W_MAX, N_COMP + 1)
+    edges = np.linspace(W_MIN, W_MAX, N_COMP + 1).tolist()  # i * step + W_MIN, elementwise
     dw = edges[1] - edges[0]
-    w = edges[:-1] + rng.uniform(0, 1, N_COMP) * dw
-    amp = np.sqrt(2 * jonswap(w) * dw)
-    phase = rng.uniform(0, 2 * math.pi, N_COMP)
-    k = w**2 / G
-    rr = w / W_ROLL
-    h_roll = 1 / np.sqrt((1 - rr**2) ** 2 + (2 * ZETA_ROLL * rr) ** 2)
-    lag = np.arctan2(2 * ZETA_ROLL * rr, 1 - rr**2)
-    roll_amp, roll_ph = k * amp * h_roll, phase - lag
-    sway_amp, sway_ph = amp * np.exp(-k * D_SWAY), phase + math.pi / 2
-    return w, amp, roll_amp, roll_ph, sway_amp, sway_ph
+    jitter = rng.uniform(0, 1, N_COMP).tolist()
+    phases = rng.uniform(0, 2 * math.pi, N_COMP).tolist()
+    cols = []
+    for i in range(N_COMP):
+        w = edges[i] + jitter[i] * dw
+        amp = math.sqrt(2 * jonswap(w) * dw)
+        k = w**2 / G
+        rr = w / W_ROLL
+        h_roll = 1 / math.sqrt((1 - rr**2) ** 2 + (2 * ZETA_ROLL * rr) ** 2)
+        lag = math.atan2(2 * ZETA_ROLL * rr, 1 - rr**2)
+        cols.append((w, amp, k * amp * h_roll, phases[i] - lag, amp * math.exp(-k * D_SWAY),
+                     phases[i] + math.pi / 2))
+    return tuple(np.array(c) for c in zip(*cols))
 
 
 def irregular(t):
     """(phi, dphi, y, dy) of bag (b)."""
-    w, _, ra, rp, sa, sp = components()
-    arg_r = np.outer(t, w) + rp
-    arg_s = np.outer(t, w) + sp
-    phi0, dphi0 = np.sin(arg_r) @ ra, np.cos(arg_r) @ (ra * w)
-    y0, dy0 = np.sin(arg_s) @ sa, np.cos(arg_s) @ (sa * w)
-    r, dr = ramp(t), dramp(t)
-    return r * phi0, dr * phi0 + r * dphi0, r * y0, dr * y0 + r * dy0
+    w, _, ra, rp, sa, sp = (c.tolist() for c in components())
+    rw = [a * wi for a, wi in zip(ra, w)]
+    sw = [a * wi for a, wi in zip(sa, w)]
+    fsum, sin, cos = math.fsum, math.sin, math.cos
+    phi, dphi, y, dy = [], [], [], []
+    for tk in np.asarray(t, dtype=float).tolist():
+        tw = [tk * wi for wi in w]
+        arg_r = [x + p for x, p in zip(tw, rp)]
+        arg_s = [x + p for x, p in zip(tw, sp)]
+        phi0 = fsum([a * sin(x) for a, x in zip(ra, arg_r)])
+        dphi0 = fsum([a * cos(x) for a, x in zip(rw, arg_r)])
+        y0 = fsum([a * sin(x) for a, x in zip(sa, arg_s)])
+        dy0 = fsum([a * cos(x) for a, x in zip(sw, arg_s)])
+        r, dr = ramp(tk), dramp(tk)
+        phi.append(r * phi0)
+        dphi.append(dr * phi0 + r * dphi0)
+        y.append(r * y0)
+        dy.append(dr * y0 + r * dy0)
+    return np.array(phi), np.array(dphi), np.array(y), np.array(dy)
 
 
 def stamp(sec_float):

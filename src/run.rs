@@ -2,6 +2,7 @@
 //! `probes.csv`, `loads.csv`, `summary.json` and `elevations.png`.
 
 use crate::case::Case;
+use crate::mps::StageTimes;
 use crate::probe::{self, LoadMeter};
 use std::io::Write;
 use std::path::Path;
@@ -21,6 +22,10 @@ pub struct Series {
     pub steps: usize,
     pub ppe_iterations: usize,
     pub wall_seconds: f64,
+    /// Wall time of the solver's stages summed over the run (s).
+    pub stage_times: StageTimes,
+    /// Wall time of the probe and load sampling (s).
+    pub probe_seconds: f64,
     pub clamped: usize,
     /// Simulation time at which the solver diverged (the run stopped there), if it did.
     pub diverged_at: Option<f64>,
@@ -66,24 +71,40 @@ pub fn simulate(case: &mut Case, duration: f64, mut on_output: impl FnMut(f64, &
         meter.add(&st);
         s.steps += 1;
         s.ppe_iterations += st.ppe.iterations;
+        s.stage_times.add(&st.times);
         s.clamped += st.clamped;
         if st.diverged {
             s.diverged_at = Some(case.solver.t);
             break;
         }
         if case.solver.t >= next_out - 1e-9 {
+            let t_probe = std::time::Instant::now();
             sample(case, &mut s);
             if let Some(l) = meter.take(&case.solver) {
                 s.loads
                     .push([case.solver.t, l[0] * breadth, l[1] * breadth, l[2] * breadth]);
             }
             next_out += out_dt;
+            s.probe_seconds += t_probe.elapsed().as_secs_f64();
             on_output(case.solver.t, &s);
         }
     }
     s.wall_seconds = start.elapsed().as_secs_f64();
     s.particles_end = case.solver.particles.len();
     s
+}
+
+/// The per-stage wall times of a run, s, for `summary.json`.
+fn stage_json(t: &StageTimes, probes: f64) -> serde_json::Value {
+    serde_json::json!({
+        "search": t.search,
+        "predict": t.predict,
+        "assemble": t.assemble,
+        "solve": t.solve,
+        "correct": t.correct,
+        "stabilise": t.stabilise,
+        "probes": probes,
+    })
 }
 
 /// Dominant angular frequency (rad/s) of a signal: the peak of its periodogram over
@@ -190,6 +211,7 @@ pub fn write_outputs(dir: &Path, s: &Series, case: &Case) -> std::io::Result<()>
         "real_time_factor": num(sim / s.wall_seconds.max(1e-9)),
         "mean_ppe_iterations": num(s.ppe_iterations as f64 / s.steps.max(1) as f64),
         "wall_guard_reflections": s.clamped,
+        "stage_wall_s": stage_json(&s.stage_times, s.probe_seconds),
         "diverged_at_s": s.diverged_at.map(num).unwrap_or(serde_json::Value::Null),
         "rest_levels_m": case.rest_levels,
         "dx_m": case.cfg.solver.dx,

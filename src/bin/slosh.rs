@@ -54,7 +54,7 @@ enum Cmd {
     },
 }
 
-fn load(path: &PathBuf, dx: Option<f64>) -> Result<Config, String> {
+fn load(path: &std::path::Path, dx: Option<f64>) -> Result<Config, String> {
     let mut cfg = Config::from_file(path).map_err(|e| e.to_string())?;
     if let Some(dx) = dx {
         cfg.solver.dx = dx;
@@ -198,6 +198,8 @@ fn main() -> ExitCode {
         Cmd::Bench { configs, duration } => {
             println!("| case | dx (m) | particles | mean dt (s) | steps/s | real-time factor | CPU-s per sim-s | mean PPE iters | ns per particle-step |");
             println!("|---|---|---|---|---|---|---|---|---|");
+            // the stage split of each case, printed after the main table
+            let mut splits = Vec::new();
             for (name, dx) in [
                 ("molin_roll", 0.02),
                 ("molin_roll", 0.01),
@@ -248,6 +250,26 @@ fn main() -> ExitCode {
                     cpu / dur,
                     s.ppe_iterations as f64 / steps,
                     s.wall_seconds * 1e9 / (steps * n as f64)
+                );
+                splits.push((name, dx, s.stage_times, s.probe_seconds, s.wall_seconds));
+            }
+            println!();
+            println!("Share of the wall time per stage (%; `mps::StageTimes`, probes = sampling outputs):");
+            println!();
+            println!("| case | dx (m) | search | predict | PPE assembly | PPE solve | correction | stabilisers | probes | other |");
+            println!("|---|---|---|---|---|---|---|---|---|---|");
+            for (name, dx, t, probes, wall) in splits {
+                let pc = |v: f64| 100.0 * v / wall.max(1e-12);
+                println!(
+                    "| {name} | {dx} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
+                    pc(t.search),
+                    pc(t.predict),
+                    pc(t.assemble),
+                    pc(t.solve),
+                    pc(t.correct),
+                    pc(t.stabilise),
+                    pc(probes),
+                    pc(wall - t.total() - probes)
                 );
             }
             ExitCode::SUCCESS

@@ -277,6 +277,39 @@ impl BandCholesky {
     }
 }
 
+/// The deflated CG's aggregates (see the module doc): the coupled particles binned in square
+/// cells of side `cell` (m), numbered in cell order (z-major, so E = Zᵀ A Z is banded);
+/// free-surface and uncoupled rows belong to none. `cell` = 0: no aggregates.
+pub(super) fn aggregates(
+    x: &[f64],
+    z: &[f64],
+    surf: &[bool],
+    rows: &[(f64, f64, f64, usize)],
+    cell: f64,
+    agg: &mut Vec<u32>,
+) {
+    agg.clear();
+    if cell <= 0.0 || x.is_empty() {
+        return;
+    }
+    let coupled = |i: usize| !surf[i] && rows[i].3 > 0;
+    let lo = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
+    let (x0, z0) = (lo(x), lo(z));
+    let hi = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    // clamped in f64 first, so a stray (huge or non-finite) coordinate cannot overflow
+    let cells = |v: f64| (v / cell).clamp(0.0, 65535.0) as usize;
+    let ncx = cells(hi - x0) + 1;
+    let key = |i: usize| cells(z[i] - z0) * ncx + cells(x[i] - x0).min(ncx - 1);
+    let own: Vec<Option<usize>> = (0..x.len()).map(|i| coupled(i).then(|| key(i))).collect();
+    let mut keys: Vec<usize> = own.iter().flatten().copied().collect();
+    keys.sort_unstable();
+    keys.dedup();
+    agg.extend(own.iter().map(|k| match k {
+        Some(k) => keys.binary_search(k).expect("key listed") as u32,
+        None => NO_AGGREGATE,
+    }));
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

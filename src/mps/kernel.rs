@@ -163,7 +163,7 @@ mod tests {
         let nw0 = lattice_sum(l0, hw, |r| wendland(r, hw));
         let (mut sm, mut sw, mut k) = (0.0, 0.0, 0.0);
         for &(xi, zi) in &pts {
-            if xi < 10.0 || xi > 50.0 || zi < 10.0 || zi > 50.0 {
+            if !(10.0..=50.0).contains(&xi) || !(10.0..=50.0).contains(&zi) {
                 continue;
             }
             let (mut n, mut nw) = (0.0, 0.0);

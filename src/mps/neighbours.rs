@@ -117,21 +117,13 @@ impl CellGrid {
             .map(move |gz| gz * self.nx + lo..gz * self.nx + hi + 1)
     }
 
-    /// Calls `f(j, r²)` for every point j ≠ `skip` within `radius` of (x, z).
+    /// Calls `f(j, r²)` for every point j ≠ i within `radius` of point i of `x`, `z`.
     #[inline]
-    pub fn visit<F: FnMut(usize, f64)>(
-        &self,
-        x: &[f64],
-        z: &[f64],
-        px: f64,
-        pz: f64,
-        radius: f64,
-        skip: usize,
-        mut f: F,
-    ) {
+    pub fn visit<F: FnMut(usize, f64)>(&self, x: &[f64], z: &[f64], i: usize, radius: f64, mut f: F) {
         if self.sorted.is_empty() {
             return;
         }
+        let (px, pz, skip) = (x[i], z[i], i);
         let r2max = radius * radius;
         for cells in self.scan_rows(px, pz, radius) {
             // the points of one grid row's cells are contiguous in `sorted`
@@ -171,7 +163,7 @@ pub fn build(
     grid.build(x, z, 0.5 * radius, bounds);
     let grid = &*grid;
     fill_rows(list, rows, radius, |i, row| {
-        grid.visit(x, z, x[i], z[i], radius, i, |j, _| row.push(j as u32))
+        grid.visit(x, z, i, radius, |j, _| row.push(j as u32))
     });
 }
 

@@ -1,8 +1,14 @@
-//! Linear algebra for the pressure Poisson equation (paper Eq. 17): a sparse symmetric matrix
-//! with its diagonal stored apart, and a Jacobi-preconditioned conjugate-gradient solver
-//! behind the [`LinearSolver`] trait (as in MPS-Basic, so another solver can be swapped in).
+//! Stage 2 of the step, the pressure Poisson equation (paper Eq. 17): the number density
+//! (Eq. 6), free-surface test (Eqs. 18–19) and divergence of u* (Eq. 7) at r*, the row
+//! assembly with its virtual-air and wall-ghost terms, and the linear algebra: a sparse
+//! symmetric matrix with its diagonal stored apart, and a Jacobi-preconditioned
+//! conjugate-gradient solver behind the [`LinearSolver`] trait (as in MPS-Basic, so another
+//! solver can be swapped in; the default is [`super::DeflatedCg`]).
 
-use super::par;
+use super::deflation::aggregates;
+use super::kernel::{self, weight};
+use super::state::Clock;
+use super::{neighbours, par, walls, DensityKernel, Solver, StepStats, DIM};
 
 /// Symmetric sparse matrix: `diag` plus off-diagonal entries in compressed rows. Duplicate
 /// column entries in a row are allowed (they add up), which lets a row gather a neighbour and
@@ -217,6 +223,275 @@ impl LinearSolver for JacobiCg {
         cg.iterate(a, x, bnorm, rel_tol, max_iter, |z, p, beta| {
             par::update(p, |i, pi| *pi = z[i] + beta * *pi)
         })
+    }
+}
+
+/// Passes of the lagged defect correction of `Params::hydrostatic_air` in the first step.
+const START_PASSES: usize = 4;
+
+/// Fraction of n⁰ (Laplacian radius) above which a particle's support counts as full.
+const FULL_SUPPORT: f64 = 0.97;
+
+impl Solver {
+    /// Stage 2 at r* (points and r_e list built by the caller): the number density n*
+    /// (Eq. 6), the free-surface flags (Eqs. 18–19, by the [`super::SurfaceDetector`]) and,
+    /// with `need_div`, the divergence of u* (Eq. 7, from the ghost velocities gathered by the
+    /// caller). Returns the number of free-surface particles.
+    pub(super) fn surface_and_divergence(&mut self, need_div: bool) -> usize {
+        let nf = self.particles.len();
+        let c = self.consts;
+        let w = &mut self.w;
+        w.nd.resize(nf, 0.0);
+        w.surface.resize(nf, false);
+        w.div.resize(nf, 0.0);
+        let (ax, az, au, aw, nl) = (&w.ax, &w.az, &w.au, &w.aw, &w.nls);
+        let det = &*self.detector;
+        let mut tmp: Vec<(f64, bool, f64)> = vec![(0.0, false, 0.0); nf];
+        par::fill(&mut tmp, |i| {
+            let (mut n, mut fx, mut fz, mut dv) = (0.0, 0.0, 0.0, 0.0);
+            for &j in nl.of(i) {
+                let j = j as usize;
+                let (dx, dz) = (ax[j] - ax[i], az[j] - az[i]);
+                let r2 = dx * dx + dz * dz;
+                let r = r2.sqrt();
+                let wij = weight(r, c.re);
+                if wij > 0.0 && r2 > 1e-24 {
+                    n += wij;
+                    fx += dx / r * wij;
+                    fz += dz / r * wij;
+                    if need_div {
+                        dv += ((au[j] - au[i]) * dx + (aw[j] - aw[i]) * dz) / r2 * wij;
+                    }
+                }
+            }
+            let fabs = if n > 0.0 {
+                DIM / n * (fx * fx + fz * fz).sqrt()
+            } else {
+                0.0
+            };
+            (n, det.is_surface(n, fabs), DIM / c.n0 * dv)
+        });
+        for (i, (n, s, d)) in tmp.into_iter().enumerate() {
+            w.nd[i] = n;
+            w.surface[i] = s;
+            w.div[i] = d;
+        }
+        w.surface.iter().filter(|&&s| s).count()
+    }
+
+    /// The paper's pressure stage (Eq. 17, P = 0 on the free surface): assembles the rows and
+    /// solves them, warm-started from the last step's pressure; with
+    /// `Params::split_density_correction` the density part is solved apart. Stores P in the
+    /// particles and returns its divergence and density parts. The first step after a start or
+    /// reset iterates the lagged defect correction of `hydrostatic_air` ([`START_PASSES`]).
+    pub(super) fn solve_pressure(&mut self, dt: f64, stats: &mut StepStats, clock: &mut Clock) -> (Vec<f64>, Vec<f64>) {
+        let nf = self.particles.len();
+        // The P = 0 stiffness of `hydrostatic_air` is lagged on the previous pressure; at a
+        // start (or a reset) there is none, so the defect correction is iterated to
+        // convergence within the step instead of leaving a kick at the free surface.
+        let prm = &self.params;
+        let passes = if prm.virtual_air && prm.hydrostatic_air && self.w.pdiv_prev.len() != nf {
+            START_PASSES
+        } else {
+            1
+        };
+        let (mut pdiv, mut pdens): (Vec<f64>, Vec<f64>) = (Vec::new(), Vec::new());
+        for pass in 0..passes {
+            self.assemble(dt);
+            stats.times.assemble += clock.lap();
+            let prm = &self.params;
+            let w = &mut self.w;
+            let finite = |v: f64| if v.is_finite() { v } else { 0.0 }; // a failed solve must not poison the state
+            w.pnew.clear();
+            w.pnew.extend_from_slice(&w.pdiv_prev);
+            w.pnew.resize(nf, 0.0);
+            for i in 0..nf {
+                if w.surface[i] {
+                    w.pnew[i] = 0.0;
+                }
+            }
+            stats.ppe = self
+                .linear
+                .solve(&w.mat, &w.rhs, &mut w.pnew, prm.ppe_tol, prm.ppe_max_iter);
+            pdiv = w.pnew.iter().map(|&v| finite(v)).collect();
+            pdens = if prm.split_density_correction {
+                let mut pd = w.pdens_prev.clone();
+                pd.resize(nf, 0.0);
+                for i in 0..nf {
+                    if w.surface[i] {
+                        pd[i] = 0.0;
+                    }
+                }
+                let st = self
+                    .linear
+                    .solve(&w.mat, &w.rhs_d, &mut pd, prm.ppe_tol, prm.ppe_max_iter);
+                stats.ppe.iterations += st.iterations;
+                stats.ppe.residual = stats.ppe.residual.max(st.residual);
+                stats.ppe.converged &= st.converged;
+                pd.iter().map(|&v| finite(v)).collect()
+            } else {
+                vec![0.0; nf]
+            };
+            for i in 0..nf {
+                let mut p = pdiv[i] + pdens[i];
+                if prm.clamp_negative_pressure && p < 0.0 {
+                    p = 0.0;
+                }
+                self.particles.p[i] = p;
+            }
+            if pass + 1 < passes {
+                w.pdiv_prev.clone_from(&pdiv);
+            }
+            stats.times.solve += clock.lap();
+        }
+        (pdiv, pdens)
+    }
+
+    /// Assembles the PPE rows (Eq. 17 divided by ρ_i) at r* into the work matrix and
+    /// right-hand sides, with the deflation's aggregates.
+    fn assemble(&mut self, dt: f64) {
+        let nf = self.particles.len();
+        let c = self.consts;
+        let prm = &self.params;
+        let l0 = prm.dx;
+        let w = &mut self.w;
+        let scale = c.lambda_lap * c.n0_lap / (2.0 * DIM);
+        let air = prm.virtual_air;
+        let hydro_air = prm.hydrostatic_air;
+        let pprev = &self.particles.p;
+        let split = prm.split_density_correction;
+        let wendland = prm.density_kernel == DensityKernel::Wendland;
+        let (ax, az, nl, links, surf, rho, fx, fz, nd, div) = (
+            &w.ax, &w.az, &w.nl, &w.links, &w.surface, &w.rho, &w.fx, &w.fz, &w.nd, &w.div,
+        );
+        // rows are assembled in parallel into per-row scratch slices (a row has at
+        // most as many entries as neighbours), then compacted in row order
+        w.scratch.clear();
+        w.scratch.resize(nl.idx.len(), (0, 0.0));
+        let mut slices = neighbours::split_rows(&mut w.scratch, &nl.start);
+        // per row: (diagonal, right-hand side, its density part, entries used)
+        let mut rows: Vec<(f64, f64, f64, usize)> = vec![(1.0, 0.0, 0.0, 0); nf];
+        par::for_each2(&mut slices, &mut rows, |i, row, out| {
+            if surf[i] {
+                *out = (1.0, 0.0, 0.0, 0);
+                return;
+            }
+            let mut k = 0;
+            // Eq. 17 divided by ρ_i; with the variable-density form the Laplacian carries
+            // the pair coefficient 2/(ρ_i+ρ_j) (= 1/ρ for one phase, so Eq. 17 exactly)
+            // Eq. 17 divided by ρ_i: divergence part here, density part below
+            let mut b = -scale * (1.0 - prm.gamma) / dt * div[i];
+            let mut d = 0.0;
+            let mut nlap = 0.0;
+            let (mut srx, mut srz) = (0.0, 0.0);
+            let (mut nw, mut near_surface) = (0.0, false);
+            for &j in nl.of(i) {
+                let j = j as usize;
+                let r = ((ax[j] - ax[i]).powi(2) + (az[j] - az[i]).powi(2)).sqrt();
+                if wendland && r < c.re_w {
+                    nw += kernel::wendland(r, c.re_w);
+                    let m = walls::source(links, nf, j);
+                    near_surface |= surf[m];
+                }
+                let wij = weight(r, c.re_lap);
+                if wij <= 0.0 {
+                    continue;
+                }
+                nlap += wij;
+                srx += (ax[j] - ax[i]) * wij;
+                srz += (az[j] - az[i]) * wij;
+                let rj = rho[walls::source(links, nf, j)];
+                let wij = wij
+                    * if prm.variable_density_ppe {
+                        2.0 / (rho[i] + rj)
+                    } else {
+                        1.0 / rho[i]
+                    };
+                d += wij;
+                // A ghost's pressure is its source's plus the hydrostatic offset ρ f·dr
+                // (the same as in the gradient). The body-force part of u* is not
+                // mirrored in the ghost velocities (see `gather_velocity`), so the wall
+                // condition is not counted twice (measured 2.1× hydrostatic when it was).
+                let (m, cst) = if j < nf {
+                    (j, 0.0)
+                } else {
+                    let l = &links[j - nf];
+                    let s = l.src as usize;
+                    (s, rho[s] * (fx[s] * l.dr[0] + fz[s] * l.dr[1]))
+                };
+                b += wij * cst;
+                if m == i {
+                    d -= wij; // own ghost: P_i cancels, only the constant remains
+                } else if !surf[m] {
+                    row[k] = (m as u32, -wij);
+                    k += 1;
+                }
+            }
+            // density-invariance part of Eq. 17 (number density of r_e, or the
+            // Wendland volume measure away from the free surface: `DensityKernel`)
+            let deep = wendland && !near_surface;
+            let e = if deep {
+                (nw - c.n0_w) / c.n0_w
+            } else {
+                (nd[i] - c.n0) / c.n0
+            };
+            // a deficit is relaxed only with a full Laplacian support: near a free
+            // surface it is the truncated support, not spreading (see `compression_only`)
+            let e = if prm.compression_only && nlap < FULL_SUPPORT * c.n0_lap && !deep {
+                e.max(0.0)
+            } else {
+                e
+            };
+            let bd = scale * prm.gamma / (dt * dt) * e;
+            if air && hydro_air {
+                // the missing part of the support carries the hydrostatic extrapolation
+                // P_i + ρ_i f·r_ij, with Σ_missing r W = −Σ_present r W: the row is then
+                // exact for a hydrostatic field on any arrangement. The P = 0 air's
+                // stiffness is kept for the change of pressure since the last step
+                // (defect correction lagged by one step; see `Params::hydrostatic_air`).
+                b -= fx[i] * srx + fz[i] * srz;
+                let wm = (c.n0_lap - nlap).max(0.0) / rho[i];
+                d += wm;
+                b += wm * pprev[i];
+            } else if air {
+                // neighbours missing from the Laplacian's support (the air above a free
+                // surface) count as points at P = 0, so the surface condition acts where
+                // the liquid ends rather than only at the surface particles
+                d += (c.n0_lap - nlap).max(0.0) / rho[i];
+            }
+            *out = if d <= 0.0 {
+                // no coupling at all: treat as free surface (isolated particle)
+                (1.0, 0.0, 0.0, 0)
+            } else {
+                (d, if split { b } else { b + bd }, bd, k)
+            };
+        });
+        let mat = &mut w.mat;
+        mat.diag.clear();
+        mat.start.clear();
+        mat.col.clear();
+        mat.val.clear();
+        mat.start.push(0);
+        w.rhs.clear();
+        w.rhs_d.clear();
+        for (i, &(d, r, rd, k)) in rows.iter().enumerate() {
+            mat.diag.push(d);
+            w.rhs.push(r);
+            w.rhs_d.push(rd);
+            for &(cidx, v) in &slices[i][..k] {
+                mat.col.push(cidx);
+                mat.val.push(v);
+            }
+            mat.start.push(mat.col.len());
+        }
+        aggregates(
+            &w.ax[..nf],
+            &w.az[..nf],
+            &w.surface,
+            &rows,
+            prm.deflation_cell * l0,
+            &mut mat.agg,
+        );
     }
 }
 

@@ -28,7 +28,9 @@ use super::kernel::weight;
 use super::neighbours::NeighbourList;
 use super::par;
 use super::ppe::Operator;
+use super::state::Clock;
 use super::walls::GhostLink;
+use super::{Solver, StepStats};
 
 /// K in compressed rows: particle j's kick is `−Δt (Σ_m val·P_m + k0_j)`.
 #[derive(Clone, Debug, Default)]
@@ -253,5 +255,154 @@ impl Operator for ProjectionOp<'_> {
             s
         });
         d
+    }
+}
+
+impl Solver {
+    /// Stage 2–3 with the consistent projection (see the module doc): builds K at r*, solves
+    /// `A P = [(1−γ) B u* + γ (n* − n⁰)/(n⁰ Δt)]/Δt − B k₀` (B u ≈ −∇·u) and returns the velocity kicks
+    /// `−Δt (K P + k₀)`. Stores P in the particles and the warm start.
+    pub(super) fn exact_projection(
+        &mut self,
+        ustar: &[f64],
+        wstar: &[f64],
+        dt: f64,
+        stats: &mut StepStats,
+        clock: &mut Clock,
+    ) -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
+        let nf = self.particles.len();
+        let c = self.consts;
+        let prm = &self.params;
+        let w = &mut self.w;
+        let offset: Vec<f64> = w
+            .links
+            .iter()
+            .map(|l| {
+                let s = l.src as usize;
+                w.rho[s] * (w.fx[s] * l.dr[0] + w.fz[s] * l.dr[1])
+            })
+            .collect();
+        let inputs = KickInputs {
+            nf,
+            ax: &w.ax,
+            az: &w.az,
+            nl: &w.nl,
+            links: &w.links,
+            rho: &w.rho,
+            offset: &offset,
+            pair: prm.variable_density_ppe,
+            re: c.re,
+            n0: c.n0,
+        };
+        w.kick.build(&inputs);
+        let k = &w.kick;
+        // kinetic-energy weights: the particles' masses per volume (phase densities; smoothed ρ
+        // only shapes K) times the volume weight ω of `Params::volume_weights`, so the kick is
+        // orthogonal in that weighted kinetic energy and cannot add to it
+        let mass_rho: Vec<f64> = self
+            .particles
+            .phase
+            .iter()
+            .enumerate()
+            .map(|(j, &ph)| {
+                let omega = if prm.volume_weights {
+                    (k.lmin[j] / (0.5 * c.n0)).clamp(0.0, 1.0)
+                } else {
+                    1.0
+                };
+                self.phases[ph as usize].density * omega
+            })
+            .collect();
+        let rho = &mass_rho;
+        let mut fixed = w.surface.clone();
+        let vstar: Vec<[f64; 2]> = (0..nf).map(|i| [ustar[i], wstar[i]]).collect();
+        let mut bu = vec![0.0; nf];
+        k.apply_t(rho, &vstar, &mut bu);
+        let mut bk0 = vec![0.0; nf];
+        k.apply_t(rho, &k.k0, &mut bk0);
+        {
+            let op = ProjectionOp { k, rho, fixed: &fixed };
+            let d = op.diagonal();
+            for i in 0..nf {
+                fixed[i] |= d[i] <= 0.0; // no coupling at all: an isolated particle
+            }
+        }
+        let g = prm.gamma;
+        let split = prm.split_density_correction;
+        // the density term relaxes compression only: a deficit at and below a free surface
+        // is the truncated support, not spreading, and relaxing it (the paper's signed term)
+        // drove a growing surface mode; in the interior the signed term stopped the
+        // body-force-driven channel flow (row e) (both measured)
+        let dens = |i: usize| {
+            let e = (w.nd[i] - c.n0) / c.n0;
+            g * (if prm.compression_only { e.max(0.0) } else { e }) / dt
+        };
+        let rhs: Vec<f64> = (0..nf)
+            .map(|i| {
+                if fixed[i] {
+                    0.0
+                } else {
+                    let d = if split { 0.0 } else { dens(i) };
+                    ((1.0 - g) * bu[i] + d) / dt - bk0[i]
+                }
+            })
+            .collect();
+        let mut pnew = w.pdiv_prev.clone();
+        pnew.resize(nf, 0.0);
+        for i in 0..nf {
+            if fixed[i] {
+                pnew[i] = 0.0;
+            }
+        }
+        let op = ProjectionOp { k, rho, fixed: &fixed };
+        stats.times.assemble += clock.lap();
+        stats.ppe = self.linear.solve(&op, &rhs, &mut pnew, prm.ppe_tol, prm.ppe_max_iter);
+        stats.times.solve += clock.lap();
+        for v in pnew.iter_mut() {
+            if !v.is_finite() {
+                *v = 0.0; // a failed solve must not poison the state
+            }
+        }
+        let mut gp = vec![[0.0; 2]; nf];
+        k.apply(&pnew, &mut gp);
+        let kick: Vec<[f64; 2]> = (0..nf)
+            .map(|j| [-dt * (gp[j][0] + k.k0[j][0]), -dt * (gp[j][1] + k.k0[j][1])])
+            .collect();
+        // split: the density term moves positions only, r += −Δt² K P_d with A P_d = γ e/Δt²
+        // (the same change of the particle spacing, without kinetic energy)
+        let mut shift = vec![[0.0; 2]; nf];
+        if split && g > 0.0 {
+            let rhs_d: Vec<f64> = (0..nf).map(|i| if fixed[i] { 0.0 } else { dens(i) / dt }).collect();
+            let mut pd = w.pdens_prev.clone();
+            pd.resize(nf, 0.0);
+            for i in 0..nf {
+                if fixed[i] {
+                    pd[i] = 0.0;
+                }
+            }
+            let st = self.linear.solve(&op, &rhs_d, &mut pd, prm.ppe_tol, prm.ppe_max_iter);
+            stats.ppe.iterations += st.iterations;
+            stats.ppe.residual = stats.ppe.residual.max(st.residual);
+            stats.ppe.converged &= st.converged;
+            for v in pd.iter_mut() {
+                if !v.is_finite() {
+                    *v = 0.0;
+                }
+            }
+            k.apply(&pd, &mut gp);
+            for j in 0..nf {
+                shift[j] = [-dt * gp[j][0], -dt * gp[j][1]];
+            }
+            w.pdens_prev = pd;
+        }
+        for i in 0..nf {
+            self.particles.p[i] = if prm.clamp_negative_pressure {
+                pnew[i].max(0.0)
+            } else {
+                pnew[i]
+            };
+        }
+        w.pdiv_prev = pnew;
+        (kick, shift)
     }
 }

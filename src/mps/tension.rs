@@ -11,6 +11,11 @@
 //! fraction `f = 1 − l0² Σ_j G_j` (the Gaussian integrates to one, so a full lattice gives
 //! Σ G l0² = 1).
 
+use super::kernel::gauss;
+use super::neighbours::CellGrid;
+use super::walls::{self, GhostLink};
+use super::Interface;
+
 /// Running Gaussian-weighted sums and their derivatives with respect to the evaluation point.
 #[derive(Default, Clone, Copy)]
 pub struct Moments {
@@ -58,6 +63,153 @@ pub fn curvature(d: &[f64; 6], min_grad: f64) -> Option<f64> {
         return None;
     }
     Some((2.0 * fx * fz * fxz - fx * fx * fzz - fz * fz * fxx) / g2.powf(1.5))
+}
+
+/// Bit of the cell masks ([`near_masks`]) for the free surface.
+pub(super) const SURFACE_BIT: u64 = 1 << 63;
+/// Margin (in l0) of the tension's "near" tests: the free surface is the last step's.
+const NEAR_MARGIN: f64 = 2.0;
+/// Bit of phase `p` in the cell masks ([`near_masks`]) (phases from 62 on share one bit: a superset).
+pub(super) fn phase_bit(p: u8) -> u64 {
+    1 << (p as u32).min(62)
+}
+
+/// CCSF force per unit volume on fluid particle `i` (Eqs. 10–16), summed over the
+/// interfaces its phase belongs to (at most two: the one on top of its layer and the one
+/// below). One pass over the points within r_s (found in `grid`, whose ghosts reach r_s) feeds
+/// the Gaussian sums of both; a particle with no partner phase near (cell masks `near_masks`)
+/// and no free-surface particle near last step costs no exponential at all.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn tension_force(
+    i: usize,
+    ax: &[f64],
+    az: &[f64],
+    aph: &[u8],
+    grid: &CellGrid,
+    near_masks: &[u64],
+    interfaces: &[Interface],
+    rs: f64,
+    l0: f64,
+) -> [f64; 2] {
+    let pi = aph[i];
+    // (σ, partner phase; None = the gas above the free surface) of the interfaces of phase pi;
+    // at most two (checked in `Solver::new`)
+    let mut mine: [(f64, Option<u8>); 2] = [(0.0, None); 2];
+    let mut n_mine = 0;
+    for itf in interfaces {
+        if itf.sigma == 0.0 {
+            continue;
+        }
+        let other = match itf.upper {
+            None if itf.lower == pi => None,
+            Some(up) if up == pi => Some(itf.lower),
+            Some(up) if itf.lower == pi => Some(up),
+            _ => continue,
+        };
+        mine[n_mine] = (itf.sigma, other);
+        n_mine += 1;
+    }
+    let mine = &mine[..n_mine];
+    if mine.is_empty() {
+        return [0.0; 2];
+    }
+    let near = grid.mask_near(near_masks, ax[i], az[i], rs + NEAR_MARGIN * l0);
+    // The free-surface term only where a free-surface particle (of the last step) is near: an
+    // approximation, since deeper down the void fraction is normally below the 0.02 cut-off
+    // below, but a local deficit of about 2 % of n⁰ could pass it (outputs were bit-identical
+    // with and without the skip on peer_sway 2 s and the Molin roll 1 s). The partner phases are
+    // exact: a phase the cell mask does not show near has no point within r_s.
+    let has_free_surface = near & SURFACE_BIT != 0 && mine.iter().any(|m| m.1.is_none());
+    let maybe: [bool; 2] =
+        std::array::from_fn(|k| mine.get(k).and_then(|m| m.1).is_some_and(|q| near & phase_bit(q) != 0));
+    if !has_free_surface && !maybe.iter().any(|&t| t) {
+        return [0.0; 2];
+    }
+    let mut touches = [false; 2];
+    let a = 18.0 / (rs * rs);
+    let g0 = gauss(0.0, rs);
+    // Gaussian sums: per interface the colour's numerator and denominator (the own phase and
+    // the partner), and over all points for the free surface's void fraction
+    let mut num = [Moments::default(); 2];
+    let mut den = [Moments::default(); 2];
+    let mut all = Moments::default();
+    for d in den.iter_mut() {
+        d.add(g0, 0.0, 0.0, a);
+    }
+    all.add(g0, 0.0, 0.0, a);
+    grid.visit(ax, az, i, rs, |j, r2| {
+        let g = gauss(r2, rs);
+        if g == 0.0 {
+            return;
+        }
+        let (xi, ze) = (ax[i] - ax[j], az[i] - az[j]);
+        if has_free_surface {
+            all.add(g, xi, ze, a);
+        }
+        for (k, m) in mine.iter().enumerate() {
+            match m.1 {
+                Some(q) if maybe[k] && aph[j] == q => {
+                    touches[k] = true;
+                    num[k].add(g, xi, ze, a);
+                    den[k].add(g, xi, ze, a);
+                }
+                Some(_) if maybe[k] && aph[j] == pi => den[k].add(g, xi, ze, a),
+                _ => {}
+            }
+        }
+    });
+    let mut out = [0.0; 2];
+    for (k, &(sigma, other)) in mine.iter().enumerate() {
+        let d = match other {
+            // void fraction f = 1 − l0² Σ G: derivatives are −l0² times those of Σ G
+            None if !has_free_surface => continue,
+            None => {
+                let s = l0 * l0;
+                let d = [
+                    1.0 - s * all.s,
+                    -s * all.sx,
+                    -s * all.sz,
+                    -s * all.sxx,
+                    -s * all.sxz,
+                    -s * all.szz,
+                ];
+                if d[0] < 0.02 {
+                    continue; // full support: not at the free surface
+                }
+                d
+            }
+            Some(_) if touches[k] => quotient(&num[k], &den[k]),
+            Some(_) => continue,
+        };
+        if let Some(kap) = curvature(&d, 0.2 / rs) {
+            let kap = kap.clamp(-1.0 / l0, 1.0 / l0); // curvature beyond 1/l0 is not resolved
+            out[0] += sigma * kap * d[1];
+            out[1] += sigma * kap * d[2];
+        }
+    }
+    out
+}
+
+/// Fills `out` with what is near each cell of `grid` for the tension's cheap tests: the bit of
+/// every phase present ([`phase_bit`]) and [`SURFACE_BIT`] where a free-surface particle of the
+/// last pressure stage (`prev_surface`) is; every cell gets it at a start (no flags yet).
+pub(super) fn near_masks(
+    grid: &CellGrid,
+    aph: &[u8],
+    links: &[GhostLink],
+    prev_surface: &[bool],
+    nf: usize,
+    out: &mut Vec<u64>,
+) {
+    let known = prev_surface.len() == nf;
+    grid.cell_masks(
+        |j| {
+            let s = walls::source(links, nf, j);
+            let fs = if !known || prev_surface[s] { SURFACE_BIT } else { 0 };
+            phase_bit(aph[j]) | fs
+        },
+        out,
+    );
 }
 
 #[cfg(test)]

@@ -241,10 +241,7 @@ mod tests {
             periodic_x: true,
         };
         let mut x = vec![1.05];
-        assert_eq!(
-            guard(&gp, 0.0, &mut x, &mut vec![0.5], &mut vec![0.0], &mut vec![0.0], true),
-            0
-        );
+        assert_eq!(guard(&gp, 0.0, &mut x, &mut [0.5], &mut [0.0], &mut [0.0], true), 0);
         assert!((x[0] - 0.05).abs() < 1e-12);
     }
 }

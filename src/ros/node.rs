@@ -957,7 +957,7 @@ impl Window {
 }
 
 enum Drive {
-    Platform(PlatformMotion),
+    Platform(Box<PlatformMotion>),
     Prescribed(Box<dyn Motion>),
 }
 
@@ -995,7 +995,7 @@ impl SolverLoop {
         let drive = if np.input.source == "prescribed" {
             Drive::Prescribed(motion::from_config(&cfg.motion).expect("checked at start"))
         } else {
-            Drive::Platform(PlatformMotion::new(platform_config(&cfg, &np)))
+            Drive::Platform(Box::new(PlatformMotion::new(platform_config(&cfg, &np))))
         };
         let mut s = Self {
             case: None,
@@ -1245,7 +1245,7 @@ impl SolverLoop {
         let too_fast = vmax > 0.0 && case.solver.max_speed() > vmax;
         if st.diverged || too_fast {
             warn!(
-                "solver diverged at t = {t_new:.3} s ({}): reset to rest (the solver is being reworked)",
+                "solver diverged at t = {t_new:.3} s ({}): reset to rest (README \"What still fails\")",
                 if st.diverged {
                     "solver guard".to_string()
                 } else {

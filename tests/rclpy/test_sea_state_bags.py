@@ -8,7 +8,11 @@
 - (b) Hs of the script's components equals the stated Hs; the sway spectrum peaks within 15 % of
   the JONSWAP peak frequency (the roll one lies below it, pulled by the 0.5 rad/s roll RAO).
 - (c) every listed fault is in the bag at its stated time.
-- Re-running the script reproduces the committed bags' messages exactly.
+- Re-running the script reproduces the committed bags: exactly in everything but float fields
+  (metadata.yaml, channels and schemas, message counts and order, log times, stamps, frame ids,
+  NaN/Inf at the same places); float fields within FLOAT_RTOL/FLOAT_ATOL (see
+  test_the_script_reproduces_the_committed_bags), because libm's last bit is not the same on
+  every machine.
 """
 
 import importlib.util
@@ -153,14 +157,84 @@ def test_bad_samples_bag_holds_each_fault():
     assert len(faults) == 10
 
 
+# Tolerance on a regenerated float against the committed one: |a - b| <= RTOL * max(|a|, |b|) + ATOL
+# (SI units: m, rad, m/s, rad/s; quaternion components). The committed bags were written on
+# another machine, so their floats need not match bit for bit: the JONSWAP bag sums 200
+# components per sample, and any rounding difference in those terms (libm's sin/cos last bit; an
+# older version of the script summed through OpenBLAS, whose kernel depends on the CPU) moves a
+# sum by at most n u sum|a_i| = 200 * 2^-53 * 2.44 m = 5.4e-14 m (sway; roll 6.7e-15 rad).
+# Measured (AMD EPYC, AVX2): the script's fsum against the committed bag at most 3.3e-16; the old
+# numpy `@` script under OPENBLAS_CORETYPE=Haswell / Nehalem / Sandybridge 1.1e-16 / 6.7e-16 (three
+# different bags); harmonic_roll and bad_samples bit-identical. The largest relative difference,
+# 6e-12, is at values near zero (1e-8), so a relative tolerance alone would not do. ATOL = 1e-12
+# is 20 times the worst-case bound and 1e-11 of the signals' amplitudes (0.06 rad, 0.6 m): a
+# relative change of 1e-10 in the sway, or 1e-11 rad/s added to the roll rate, still fails.
+FLOAT_RTOL = 1e-12
+FLOAT_ATOL = 1e-12
+
+
+def leaves(msg, path=""):
+    """(path, value) of every leaf field of a decoded message, in declaration order."""
+    if hasattr(msg, "__slots__"):
+        for name in msg.__slots__:
+            yield from leaves(getattr(msg, name), f"{path}.{name}" if path else name)
+    elif isinstance(msg, (list, tuple)):
+        for k, v in enumerate(msg):
+            yield from leaves(v, f"{path}[{k}]")
+    else:
+        yield path, msg
+
+
+def float_close(a, b):
+    """Within the stated tolerance; NaN only matches NaN, an infinity only the same infinity."""
+    if math.isnan(a) or math.isnan(b):
+        return math.isnan(a) and math.isnan(b)
+    if math.isinf(a) or math.isinf(b):
+        return a == b
+    return abs(a - b) <= FLOAT_RTOL * max(abs(a), abs(b)) + FLOAT_ATOL
+
+
+def bag_layout(bag_dir):
+    """Everything of a bag file but the messages: channels (topic, encoding, metadata incl. QoS),
+    schemas (name, encoding, text), per-channel counts, header profile."""
+    (mcap,) = list(bag_dir.glob("*.mcap"))
+    with open(mcap, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        channels = {c.topic: (c.message_encoding, dict(c.metadata), summary.schemas[c.schema_id].name,
+                              summary.schemas[c.schema_id].encoding, bytes(summary.schemas[c.schema_id].data))
+                    for c in summary.channels.values()}
+        counts = {summary.channels[k].topic: n for k, n in summary.statistics.channel_message_counts.items()}
+        return reader.get_header().profile, channels, counts
+
+
 def test_the_script_reproduces_the_committed_bags(tmp_path):
+    """Regenerated against committed: non-float content exactly, floats within FLOAT_RTOL (1e-12
+    relative) + FLOAT_ATOL (1e-12 absolute, SI units); see the note above FLOAT_RTOL."""
     mod = load_script()
     mod.OUT = tmp_path
     mod.main()
     for bag in BAGS:
+        meta_a = yaml.safe_load((DATA / bag / "metadata.yaml").read_text())
+        meta_b = yaml.safe_load((tmp_path / bag / "metadata.yaml").read_text())
+        assert meta_a == meta_b, bag  # counts, times, QoS, type hashes, custom_data: no floats computed
+        assert bag_layout(DATA / bag) == bag_layout(tmp_path / bag), bag
         a, b = read(DATA / bag), read(tmp_path / bag)
+        assert list(a) == list(b)
+        worst = 0.0
         for topic in a:
             assert len(a[topic]) == len(b[topic])
-            for (la, ma), (lb, mb) in zip(a[topic], b[topic]):
-                assert la == lb
-                assert repr(ma) == repr(mb)  # NaN-safe field-by-field comparison
+            for k, ((la, ma), (lb, mb)) in enumerate(zip(a[topic], b[topic])):
+                assert la == lb, (bag, topic, k)
+                fa, fb = list(leaves(ma)), list(leaves(mb))
+                assert [p for p, _ in fa] == [p for p, _ in fb], (bag, topic, k)
+                for (path, va), (_, vb) in zip(fa, fb):
+                    where = (bag, topic, k, path, va, vb)
+                    assert type(va) is type(vb), where
+                    if isinstance(va, float):
+                        assert float_close(va, vb), where
+                        if math.isfinite(va) and math.isfinite(vb):
+                            worst = max(worst, abs(va - vb))
+                    else:
+                        assert va == vb, where  # stamps, frame ids
+        print(f"{bag}: largest float difference from the committed bag {worst:.3g}")

@@ -1,0 +1,220 @@
+//! Numerical parameters of the method ([`Params`]) and the choices among its models
+//! ([`Gradient`], [`Projection`], [`DensityKernel`]). Radii are in units of l0 = dx.
+
+/// Numerical parameters of the method. Radii are in units of the particle spacing l0 = dx.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Params {
+    /// m, initial particle spacing l0.
+    pub dx: f64,
+    /// r_e for number density, density smoothing, gradient, divergence and the free-surface
+    /// test, in units of dx (default 2.1).
+    pub re: f64,
+    /// r_e of the Laplacian (viscosity, PPE), in units of dx (default 4.0).
+    pub re_lap: f64,
+    /// Smoothing radius r_s of the Gaussian colour (Eq. 12), in units of dx (default 6.0; see
+    /// the CCSF notes in README).
+    pub rs: f64,
+    /// Mixed-source relaxation γ of Eq. 17 (default 0.01).
+    pub gamma: f64,
+    /// Free-surface number-density bounds and asymmetry ratio (defaults 0.8, 0.97, 0.9).
+    pub surface_n_low: f64,
+    pub surface_n_high: f64,
+    pub surface_f: f64,
+    /// Relative residual tolerance of the PPE solve (default 1e-6).
+    pub ppe_tol: f64,
+    /// Iteration cap of the PPE solve (default 2000).
+    pub ppe_max_iter: usize,
+    /// Aggregate side of the deflated CG ([`super::deflation`]), in dx; 0 = plain Jacobi-PCG
+    /// (default 6; the configuration keeps it at least `re_lap`).
+    pub deflation_cell: f64,
+    /// Density smoothing (Eq. 4) at interfaces (default on).
+    pub density_smoothing: bool,
+    /// CCSF interface tension (default on).
+    pub tension: bool,
+    /// Stability aid outside the paper: reflect particles that cross a wall (default on).
+    pub wall_guard: bool,
+    /// Stability aid outside the paper: set negative PPE pressures to zero before the
+    /// gradient (default off).
+    pub clamp_negative_pressure: bool,
+    /// Stability aid outside the paper (Koshizuka's collision model): particle pairs closer
+    /// than this distance (in units of dx) that still approach each other lose the normal
+    /// part of their relative velocity, with restitution `collision_restitution`. 0 = off.
+    /// Default 0.5.
+    pub collision_distance: f64,
+    /// Restitution coefficient of the collision model, in [0, 1]. Default 0.2.
+    pub collision_restitution: f64,
+    /// Stability aid outside the paper (after the dynamic stabilization of Tsuruta, Khayyer &
+    /// Gotoh 2013): pairs closer than r_DS = `stabilization·l0` (walls: a particle and its
+    /// mirror image) get a repulsive pair pressure ΔP_ij through the gradient of Eq. 5,
+    /// applied after the pressure correction. 0 = off. Default 1.0.
+    ///
+    /// Why: the corrected gradient and the divergence of Eq. 7 do not see a row whose
+    /// particles are displaced alternately up and down (a compression of the vertical pairs at
+    /// second order in n); it grew from noise in the three layers at rest until they diverged
+    /// at 4.8 s (7 s without tension, measured). A one-sided spring on compressed pairs
+    /// restores it at first order and leaves the regular lattice untouched.
+    pub stabilization: f64,
+    /// m/s: the spring's speed c_s, ΔP_ij = ρ_iρ_j/(ρ_i+ρ_j)·c_s²·(r_DS − r_ij)/l0 (linear in the
+    /// compression); 0 = Tsuruta's form ΔP_ij = ρ_iρ_j/(ρ_i+ρ_j)·((r_DS − r_ij)/Δt)², which is
+    /// second order and did not stop the growth (measured). Default 1.0: with 0.5 the resonant
+    /// Molin roll diverged at 8.6–11.2 s (three Δt), with 1.0 at 14.6–17.6 s, with 1.5 at 22.9 s
+    /// or not within 25 s; 1.5 costs accuracy (row d's in-phase error 0.85 → 1.83 %, and at
+    /// dx 0.04 the roll's heavy interface amplitude fell below the free surface's; measured).
+    pub stabilization_speed: f64,
+    /// 1/s: stability aid outside the paper (free-surface relaxation): each step, the velocity
+    /// of a free-surface particle relaxes toward the W-weighted mean of its neighbours within
+    /// r_e at this rate (a fraction about `rate·Δt` per step), as a pairwise,
+    /// momentum-conserving and dissipative exchange (see [`super::stability`]). 0 = off.
+    /// Default 5.
+    ///
+    /// Why: a free-surface particle carries P = 0, so nothing in the PPE holds it to the liquid
+    /// beneath; pressure noise of the row below moves it unopposed. At the left wall of the
+    /// resonant Molin roll (Δt 0.0019 s), noise of 0.5 Pa (0.3 % of ρ g l0) gave the corner
+    /// surface particle a net 0.022 m/s² away from the wall at 0.6 s while the row below moved
+    /// toward it; the surface row slid 0.3 l0 over the row below within 0.4 s, the corner's
+    /// fastest particle ran at 0.08 m/s (0.017 at the undisturbed right wall) and the run diverged
+    /// at 9.0 s. With 5 /s the corner ran at 0.022 m/s and the run held 25 s (measured).
+    pub surface_relaxation: f64,
+    /// PPE in the variable-density form ⟨∇·(ρ⁻¹∇P)⟩ with the pair coefficient 2/(ρ_i+ρ_j),
+    /// instead of Eq. 17's ρ_i⁻¹⟨∇²P⟩ (identical for one phase; see README). Default on.
+    pub variable_density_ppe: bool,
+    /// Pressure gradient model: first-order corrected (Eq. 5 with the correction matrix,
+    /// default) or the paper's P_min form (Eq. 5 as printed).
+    pub gradient: Gradient,
+    /// Outside the paper: in the PPE, the part of a particle's Laplacian support that holds
+    /// no particle (n⁰ − Σ W, the air above a free surface) is coupled to P = 0. Without it
+    /// the truncated Laplacian doubles the pressure one row below the surface (measured
+    /// 404 Pa against 196 Pa exact). Default on.
+    pub virtual_air: bool,
+    /// Outside the paper, with `virtual_air`: the missing part of the support carries the
+    /// hydrostatic extrapolation P_i + ρ_i f·r instead of P = 0, so the PPE row is exact for a
+    /// hydrostatic field (with P = 0 air a column at rest got 1.42 ρg·l0 one row below the
+    /// surface instead of 1.00 and its surface row lifted off, measured). The P = 0 air's
+    /// diagonal is kept for the pressure change since the last step (lagged defect
+    /// correction): without it the near-surface projection overshoots and a standing wave
+    /// diverged within 0.7 s (measured). Default on.
+    pub hydrostatic_air: bool,
+    /// Outside the paper: the ghost velocities in the divergence of u* (Eq. 7) mirror only the
+    /// wall-normal component (free slip); viscosity keeps the no-slip ghosts of Eq. 20. With
+    /// no-slip ghosts the tangential flow over a disordered wall row reads as divergence and
+    /// the bottom rows of a standing wave broke up after 4.5 s (measured). Default on.
+    pub divergence_free_slip: bool,
+    /// Outside the paper: solve Eq. 17's two source terms separately; the divergence part
+    /// corrects velocity and position, the density part (γ term) only shifts positions, so
+    /// relaxing density errors adds no kinetic energy. Default off: the measured effect is
+    /// mixed (see README).
+    pub split_density_correction: bool,
+    /// m/s: a particle faster than this (or a non-finite state) marks the step as diverged
+    /// (default 20; sloshing never comes near it).
+    pub divergence_speed: f64,
+    /// Stability aid outside the paper (particle shifting): after each step particles move
+    /// by `−shifting · l0² ∇C`, ∇C = (d/n⁰) Σ r_ij/r_ij² W (down the particle-concentration
+    /// gradient), without the normal component on free-surface particles. 0 = off.
+    pub shifting: f64,
+    /// Stability aid outside the paper: an artificial kinematic viscosity ν_a (m²/s) added
+    /// to every pair's viscosity in Eq. 8 as ρ_i ν_a. It damps the odd–even (column-sliding)
+    /// modes that the 2.1 l0 gradient cannot see; 0 = the paper.
+    pub artificial_viscosity: f64,
+    /// Pressure projection: the paper's (MPS Laplacian, then the gradient) or the consistent
+    /// one of [`super::projection`] (departure from the paper, see there).
+    pub projection: Projection,
+    /// Eq. 17's density term relaxes compression (n* > n⁰) always, and a deficit only where the
+    /// particle's Laplacian support is full (Σ W ≥ 0.97 n⁰; the paper projection) or never (the
+    /// exact projection). A deficit at and below a free surface comes from the truncated
+    /// support, not from spreading: relaxing it made a standing wave expand (measured).
+    pub compression_only: bool,
+    /// With the exact projection: weight each particle in the constraint B = Kᵀ diag(ωρ) by
+    /// the part of a full support it has, ω = min(1, λ_min(C_j)/(n⁰/2)). A free-surface
+    /// particle's corrected gradient divides by a moment matrix about half the interior one, so
+    /// with ω = 1 its velocity counts about twice in its neighbours' divergence: one step then
+    /// changed a divergence-free standing-wave field by 32 % at the surface (measured; 1.6 %
+    /// with the weights). Default off: a thin front of surface particles then barely enters
+    /// the constraints and runs ahead (dam break 33 % ahead of Martin & Moyce at T = 0.84).
+    pub volume_weights: bool,
+    /// Volume measure of Eq. 17's density-invariance term (see [`DensityKernel`]). Default
+    /// Wendland.
+    pub density_kernel: DensityKernel,
+    /// Support of the Wendland volume measure, in units of dx (default 3.0, range
+    /// [2, `re_lap`]: the neighbour list reaches `re_lap`).
+    pub re_density: f64,
+}
+
+/// Which number density Eq. 17's density-invariance term relaxes toward n⁰.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DensityKernel {
+    /// The paper: Eq. 6's n with the MPS weight at r_e.
+    Mps,
+    /// Outside the paper: below the free surface (no surface particle within `re_density`)
+    /// the sum of a Wendland C2 kernel of support `re_density` (ghosts included) against its
+    /// lattice value, and there a deficit is relaxed too; near the surface the paper's n as
+    /// with `Mps`. Why: the MPS weight is convex, so a disordered arrangement at the right
+    /// volume reads as compressed; relaxing it let sloshing liquid expand until its disorder
+    /// bias cancelled. The three-layer Molin roll had expanded 1.5 % by 6 s while the MPS n
+    /// read 0.999 n⁰ and the Wendland sum 0.984 (particle count 0.985 of the lattice's),
+    /// measured; with this measure the layers' centroids moved < 0.6 mm in 8 s (11.5 mm by 7 s
+    /// with `Mps`).
+    Wendland,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Self {
+            dx: 0.01,
+            re: 2.1,
+            re_lap: 4.0,
+            rs: 6.0,
+            gamma: 0.01,
+            surface_n_low: 0.8,
+            surface_n_high: 0.97,
+            surface_f: 0.9,
+            ppe_tol: 1e-6,
+            ppe_max_iter: 2000,
+            deflation_cell: 6.0,
+            density_smoothing: true,
+            tension: true,
+            wall_guard: true,
+            clamp_negative_pressure: false,
+            collision_distance: 0.5,
+            collision_restitution: 0.2,
+            stabilization: 1.0,
+            stabilization_speed: 1.0,
+            surface_relaxation: 5.0,
+            shifting: 0.0,
+            artificial_viscosity: 0.0,
+            projection: Projection::Paper,
+            compression_only: true,
+            volume_weights: false,
+            density_kernel: DensityKernel::Wendland,
+            re_density: 3.0,
+            variable_density_ppe: true,
+            gradient: Gradient::Corrected,
+            divergence_speed: 20.0,
+            virtual_air: true,
+            hydrostatic_air: true,
+            divergence_free_slip: true,
+            split_density_correction: false,
+        }
+    }
+}
+
+/// Pressure gradient model (see [`Params::gradient`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Gradient {
+    /// Eq. 5 as printed: `(d/n⁰) Σ (P_j − P_i,min) r_ij/r_ij² W`.
+    Pmin,
+    /// Eq. 5's consistent difference `(P_j − P_i)` with the first-order correction matrix
+    /// `C_i = [Σ r_ij⊗r_ij/r_ij² W]⁻¹` (exact for linear fields on any particle arrangement).
+    Corrected,
+    /// `(d/n⁰) Σ (P_j + P_i) r_ij/r_ij² W`: the negative adjoint of the divergence (Eq. 7), so
+    /// the pressure does no net work against it.
+    Symmetric,
+}
+
+/// Which pressure projection the step uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Projection {
+    /// Eq. 17 with the MPS Laplacian (r_e of the Laplacian), then the gradient of [`Gradient`].
+    Paper,
+    /// The consistent projection of [`super::projection`]: A = Kᵀ diag(ρ) K.
+    Exact,
+}
