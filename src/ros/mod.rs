@@ -4,12 +4,21 @@
 //! Threads: the ros2-client spinner (discovery) on its own executor thread; the I/O thread
 //! (subscriptions, parameter services, signals); the solver thread (rayon inside the step);
 //! the publisher thread. They talk through bounded drop-oldest queues ([`Ring`]) only, so a
-//! slow peer never blocks the solver.
+//! slow peer never blocks the solver. One file per thread's work: `node` (setup and wiring),
+//! `inputs`, `pairing` and `param_services` (I/O thread), `solver_loop` and `diagnostics`
+//! (solver thread), `outputs` (message building; the publisher thread), `qos`.
 
 pub mod args;
+mod diagnostics;
+mod inputs;
 pub mod node;
+mod outputs;
+mod pairing;
+mod param_services;
 pub mod params;
+mod qos;
 pub mod record_tap;
+mod solver_loop;
 
 use std::collections::VecDeque;
 use std::sync::{Condvar, Mutex};
@@ -58,6 +67,43 @@ pub fn cdr_bytes<T: serde::Serialize>(m: &T) -> Vec<u8> {
         Err(e) => tracing::error!("CDR serialisation failed: {e}"),
     }
     out
+}
+
+/// Hands one message to the tap as CDR bytes (serialised only when the tap wants them).
+pub(crate) fn tap_msg<T: serde::Serialize + crate::msgs::RosType>(
+    tap: &dyn Tap,
+    topic: &str,
+    m: &T,
+    log_ns: i64,
+    pub_ns: i64,
+) {
+    if tap.enabled() {
+        tap.tap(topic, T::TYPE_NAME, &cdr_bytes(m), log_ns, pub_ns);
+    }
+}
+
+/// The node's time base: the stamp (ns since the epoch) of relative time 0, shared by the I/O
+/// thread (which sets it from the first platform or `/clock` message) and the solver thread
+/// (which sets it to the wall clock for prescribed motion, and stamps outputs from it). Times
+/// inside the node are seconds since this base, so f64 keeps sub-ns resolution for days.
+#[derive(Default)]
+pub(crate) struct TimeBase(Mutex<Option<i64>>);
+
+impl TimeBase {
+    /// Seconds of `ns` since the base; the first call sets the base to `ns`.
+    pub(crate) fn relative(&self, ns: i64) -> f64 {
+        let mut b = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        let base = *b.get_or_insert(ns);
+        (ns - base) as f64 * 1e-9
+    }
+    /// Sets the base to `ns` unless it is set already.
+    pub(crate) fn start_at(&self, ns: i64) {
+        self.0.lock().unwrap_or_else(|e| e.into_inner()).get_or_insert(ns);
+    }
+    /// The base, 0 while unset.
+    pub(crate) fn ns(&self) -> i64 {
+        self.0.lock().unwrap_or_else(|e| e.into_inner()).unwrap_or(0)
+    }
 }
 
 /// ns since the Unix epoch, wall clock.
