@@ -3,26 +3,14 @@
 //! Rows that currently miss their tolerance are `#[ignore]`d with the measured value in the
 //! reason, and listed in README; the tolerance is never widened.
 
+mod common;
+
+use common::{layers, molin, water_tank};
 use slosh::case::Case;
 use slosh::config::Config;
 use slosh::mps::{JacobiCg, LinearSolver, SparseSym};
 use slosh::probe;
 use slosh::run::{dominant_frequency, simulate};
-
-fn layers(cfg: &mut Config, names: &[&str], rho: &[f64], mu: &[f64], h: &[f64], sigma: &[f64]) {
-    cfg.layers.names = names.iter().map(|s| s.to_string()).collect();
-    cfg.layers.density = rho.to_vec();
-    cfg.layers.viscosity = mu.to_vec();
-    cfg.layers.thickness = h.to_vec();
-    cfg.layers.surface_tension = sigma.to_vec();
-}
-
-fn molin(dx: f64, dt: f64) -> Config {
-    let mut c = Config::default();
-    c.solver.dx = dx;
-    c.solver.dt = dt;
-    c
-}
 
 /// Mean pressure of the particles of the horizontal band z ∈ [z0, z0 + dx) away from the
 /// side walls, and the exact hydrostatic pressure at the band's mean height.
@@ -53,14 +41,6 @@ fn band_pressure(case: &Case, z0: f64) -> (f64, f64) {
         top = bot;
     }
     (s / n as f64, exact)
-}
-
-/// The standing-wave tank of rows c and the projection checks: 0.6 × 0.4 m, water 0.2 m deep.
-fn water_tank(mut cfg: Config) -> Config {
-    cfg.tank.length = 0.6;
-    cfg.tank.height = 0.4;
-    layers(&mut cfg, &["water"], &[1000.0], &[1e-3], &[0.2], &[0.0]);
-    cfg
 }
 
 fn run_hydrostatic(mut cfg: Config, seconds: f64) {

@@ -1,0 +1,212 @@
+//! Helpers shared by the validation suites: the cases they build and the reductions of a
+//! time series they assert on (logarithmic decrement, half peak-to-peak, linear sway theory).
+#![allow(dead_code)] // each test crate uses its own subset
+
+use slosh::config::Config;
+
+/// Sets the layers of `cfg` (top to bottom).
+pub fn layers(cfg: &mut Config, names: &[&str], rho: &[f64], mu: &[f64], h: &[f64], sigma: &[f64]) {
+    cfg.layers.names = names.iter().map(|s| s.to_string()).collect();
+    cfg.layers.density = rho.to_vec();
+    cfg.layers.viscosity = mu.to_vec();
+    cfg.layers.thickness = h.to_vec();
+    cfg.layers.surface_tension = sigma.to_vec();
+}
+
+/// The default (Molin three-layer) case at spacing `dx` and step `dt`.
+pub fn molin(dx: f64, dt: f64) -> Config {
+    let mut c = Config::default();
+    c.solver.dx = dx;
+    c.solver.dt = dt;
+    c
+}
+
+/// The standing-wave tank of rows c and j and the projection checks: 0.6 × 0.4 m, water
+/// 0.2 m deep.
+pub fn water_tank(mut cfg: Config) -> Config {
+    cfg.tank.length = 0.6;
+    cfg.tank.height = 0.4;
+    layers(&mut cfg, &["water"], &[1000.0], &[1e-3], &[0.2], &[0.0]);
+    cfg
+}
+
+/// The successive extrema of `y` from `t0` on (times refined by a parabola through three
+/// samples), alternating maximum / minimum: a run of same-kind extrema (noise) keeps its most
+/// extreme member.
+pub fn extrema(t: &[f64], y: &[f64], t0: f64) -> Vec<(f64, f64, bool)> {
+    let mut out: Vec<(f64, f64, bool)> = Vec::new();
+    for i in 1..y.len().saturating_sub(1) {
+        if t[i] < t0 || !(y[i - 1].is_finite() && y[i].is_finite() && y[i + 1].is_finite()) {
+            continue;
+        }
+        let is_max = y[i] > y[i - 1] && y[i] >= y[i + 1];
+        let is_min = y[i] < y[i - 1] && y[i] <= y[i + 1];
+        if !(is_max || is_min) {
+            continue;
+        }
+        let (a, b, c) = (y[i - 1], y[i], y[i + 1]);
+        let d = a - 2.0 * b + c;
+        let off = if d != 0.0 { 0.5 * (a - c) / d } else { 0.0 };
+        let e = (t[i] + off * (t[i + 1] - t[i]), b - 0.25 * (a - c) * off, is_max);
+        match out.last_mut() {
+            Some(last) if last.2 == e.2 => {
+                if (e.2 && e.1 > last.1) || (!e.2 && e.1 < last.1) {
+                    *last = e;
+                }
+            }
+            _ => out.push(e),
+        }
+    }
+    out
+}
+
+/// Centred moving average of `y` over `window` seconds (samples evenly spaced in `t`).
+pub fn moving_average(t: &[f64], y: &[f64], window: f64) -> Vec<f64> {
+    let dt = (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64;
+    let h = (0.5 * window / dt).round() as usize;
+    (0..y.len())
+        .map(|i| {
+            let (a, b) = (i.saturating_sub(h), (i + h).min(y.len() - 1));
+            y[a..=b].iter().sum::<f64>() / (b - a + 1) as f64
+        })
+        .collect()
+}
+
+/// Free decay of a record: the damping ratio ζ from the logarithmic decrement. The record is
+/// smoothed over a quarter of `period` (the expected period, s) to suppress other modes (a
+/// constant gain at the mode's own frequency, which cancels in ζ); then ln of the half
+/// peak-to-peak of each half cycle from `t0` on, down to 5 % of the first (the noise floor),
+/// is fitted by least squares against time. Returns (ζ, ω from the mean extremum spacing,
+/// cycles fitted, first and last half peak-to-peak of the smoothed record in m); `None` with
+/// fewer than four half cycles.
+pub fn log_decrement(t: &[f64], y: &[f64], t0: f64, period: f64) -> Option<(f64, f64, f64, f64, f64)> {
+    let ys = moving_average(t, y, 0.25 * period);
+    let e = extrema(t, &ys, t0);
+    if e.len() < 5 {
+        return None;
+    }
+    let mut amps: Vec<(f64, f64)> = e
+        .windows(2)
+        .map(|w| (0.5 * (w[0].0 + w[1].0), 0.5 * (w[0].1 - w[1].1).abs()))
+        .collect();
+    let floor = 0.05 * amps[0].1;
+    if let Some(k) = amps.iter().position(|a| a.1 < floor) {
+        amps.truncate(k);
+    }
+    if amps.len() < 4 {
+        return None;
+    }
+    let used = &e[..=amps.len()];
+    let period = 2.0 * (used[used.len() - 1].0 - used[0].0) / (used.len() - 1) as f64;
+    let omega = 2.0 * std::f64::consts::PI / period;
+    let n = amps.len() as f64;
+    let mx = amps.iter().map(|a| a.0).sum::<f64>() / n;
+    let ml = amps.iter().map(|a| a.1.ln()).sum::<f64>() / n;
+    let sxy: f64 = amps.iter().map(|a| (a.0 - mx) * (a.1.ln() - ml)).sum();
+    let sxx: f64 = amps.iter().map(|a| (a.0 - mx).powi(2)).sum();
+    let slope = sxy / sxx;
+    let cycles = (used[used.len() - 1].0 - used[0].0) / period;
+    Some((-slope / omega, omega, cycles, amps[0].1, amps[amps.len() - 1].1))
+}
+
+/// Half peak-to-peak (m) of `y` over t ∈ [t0, t1].
+pub fn half_peak_to_peak(t: &[f64], y: &[f64], t0: f64, t1: f64) -> f64 {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (&ti, &yi) in t.iter().zip(y) {
+        if ti >= t0 && ti <= t1 && yi.is_finite() {
+            lo = lo.min(yi);
+            hi = hi.max(yi);
+        }
+    }
+    0.5 * (hi - lo)
+}
+
+/// Laminar boundary-layer estimate of the damping ratio of the first free-surface mode of a
+/// 2-D tank (length `l`, depth `h`, kinematic viscosity `nu`): Stokes layers on the walls
+/// and the bottom plus the bulk, `ζ ≈ √(ν/(2ω)) [1/L + k(1 − 2h/L)/sinh 2kh] + 2νk²/ω`
+/// (shared notes, consistent-mps-operators.md, after Keulegan 1959).
+pub fn laminar_zeta_free_surface(l: f64, h: f64, nu: f64, g: f64) -> f64 {
+    let k = std::f64::consts::PI / l;
+    let omega = (g * k * (k * h).tanh()).sqrt();
+    (nu / (2.0 * omega)).sqrt() * (1.0 / l + k * (1.0 - 2.0 * h / l) / (2.0 * k * h).sinh()) + 2.0 * nu * k * k / omega
+}
+
+/// One liquid layer for [`laminar_zeta_layers`]: density (kg/m³), kinematic viscosity (m²/s)
+/// and thickness (m).
+pub struct Layer {
+    pub rho: f64,
+    pub nu: f64,
+    pub h: f64,
+}
+
+/// Laminar boundary-layer estimate of the damping ratio of a linear mode of N layers (top to
+/// bottom) in a 2-D tank of length `l`: wavenumber `k`, frequency `omega`, interface
+/// amplitudes `shape` (free surface first). The potential flow of each layer follows from the
+/// interfaces' kinematic conditions; the time-averaged dissipation is that of Stokes layers,
+/// `½ ρ U² √(νω/2)` per unit area on the side walls (vertical velocity) and the bottom, and
+/// `½ ΔU² √(ω/2) a₁a₂/(a₁+a₂)`, `a = ρ√ν`, at each liquid–liquid interface (the slip of the two
+/// potential flows); ζ = D/(2ωE) with E = Σ ½ g Δρ_i a_i² L/2. For two layers under a lid
+/// this is the interfacial formula of the shared notes (consistent-mps-operators.md); the
+/// free-surface meniscus and the bulk are left out (both smaller here).
+pub fn laminar_zeta_layers(layers: &[Layer], shape: &[f64], k: f64, omega: f64, l: f64, g: f64) -> f64 {
+    let n = layers.len();
+    let amp = |i: usize| if i < n { shape[i] } else { 0.0 };
+    let mut energy = 0.0;
+    for i in 0..n {
+        let drho = layers[i].rho - if i == 0 { 0.0 } else { layers[i - 1].rho };
+        energy += 0.5 * g * drho * amp(i).powi(2) * 0.5 * l;
+    }
+    // tangential velocity amplitudes at the bottom (s = 0) and top (s = h) of layer j
+    let u_bottom = |j: usize| {
+        let (h, at, ab) = (layers[j].h, amp(j), amp(j + 1));
+        omega / (k * h).sinh() * (at - ab * (k * h).cosh())
+    };
+    let u_top = |j: usize| {
+        let (h, at, ab) = (layers[j].h, amp(j), amp(j + 1));
+        omega / (k * h).sinh() * (at * (k * h).cosh() - ab)
+    };
+    let mut diss = 0.0;
+    for (j, lay) in layers.iter().enumerate() {
+        let stokes = 0.5 * lay.rho * (lay.nu * omega / 2.0).sqrt();
+        // both side walls: ∫ w(s)² ds, w = ω (a_top sinh ks + a_bot sinh k(h − s)) / sinh kh
+        let m = 400;
+        let ds = lay.h / m as f64;
+        let mut int = 0.0;
+        for q in 0..=m {
+            let s = q as f64 * ds;
+            let w = omega * (amp(j) * (k * s).sinh() + amp(j + 1) * (k * (lay.h - s)).sinh()) / (k * lay.h).sinh();
+            let wt = if q == 0 || q == m { 0.5 } else { 1.0 };
+            int += wt * w * w * ds;
+        }
+        diss += 2.0 * stokes * int;
+        if j == n - 1 {
+            diss += stokes * u_bottom(j).powi(2) * 0.5 * l;
+        } else {
+            let below = &layers[j + 1];
+            let (a1, a2) = (lay.rho * lay.nu.sqrt(), below.rho * below.nu.sqrt());
+            let slip = u_bottom(j) - u_top(j + 1);
+            diss += 0.5 * slip * slip * (omega / 2.0).sqrt() * a1 * a2 / (a1 + a2) * 0.5 * l;
+        }
+    }
+    diss / (2.0 * omega * energy)
+}
+
+/// Linear potential-flow elevation (m) at `x` (from the left wall) of one layer of depth `h`
+/// in a tank of length `l`, started at rest relative to the tank and forced by the tank-origin
+/// acceleration `a(t) = −A ω² sin ωt` (sway `A sin ωt`), undamped, with surface tension σ/ρ
+/// (`sigma_rho`, m³/s²): `η = Σ_n odd β_n cos(k_n x)`,
+/// `β̈_n + ω_n² β_n = (4/(nπ)) tanh(k_n h) a(t)` (Faltinsen & Timokha 2009), so
+/// `β_n = Γ_n (−Aω²)/(ω_n² − ω²) (sin ωt − (ω/ω_n) sin ω_n t)`. A tank accelerating toward +x
+/// raises the liquid at the left wall. Modes up to n = 99.
+pub fn linear_sway_elevation(l: f64, h: f64, g: f64, sigma_rho: f64, amp: f64, omega: f64, x: f64, t: f64) -> f64 {
+    let mut eta = 0.0;
+    for n in (1..100).step_by(2) {
+        let k = n as f64 * std::f64::consts::PI / l;
+        let wn = ((g * k + sigma_rho * k.powi(3)) * (k * h).tanh()).sqrt();
+        let gamma = 4.0 / (n as f64 * std::f64::consts::PI) * (k * h).tanh();
+        let beta = gamma * (-amp * omega * omega) / (wn * wn - omega * omega)
+            * ((omega * t).sin() - omega / wn * (wn * t).sin());
+        eta += beta * (k * x).cos();
+    }
+    eta
+}

@@ -1,0 +1,244 @@
+//! Physics in motion (issue 14): free decay by logarithmic decrement (row j), the loads'
+//! momentum balance against the integrated wall pressure during the Molin roll (row l), and
+//! peer_sway against linear theory. Each test states its resolution and tolerance and asserts
+//! measured numbers; a row that misses is `#[ignore]`d with its measured value in the reason
+//! (README "Validation"), never loosened.
+
+mod common;
+
+use common::*;
+use slosh::case::Case;
+use slosh::config::Config;
+use slosh::modes::{self, LayerSpec};
+use slosh::probe::{self, LoadMeter};
+use slosh::run::simulate;
+use std::f64::consts::PI;
+
+/// The free decay of a case started in a linear mode: (ζ, ω, cycles, first and last half
+/// peak-to-peak) of probe column `col`, `periods` periods of `period` s.
+fn free_decay(cfg: &Config, col: usize, period: f64, periods: f64) -> (f64, f64, f64, f64, f64) {
+    let mut case = Case::new(cfg).unwrap();
+    let s = simulate(&mut case, periods * period, |_, _| {});
+    assert_eq!(s.diverged_at, None, "solver diverged at {:?} s", s.diverged_at);
+    log_decrement(&s.t, &s.columns[col], 0.0, period).expect("enough half cycles")
+}
+
+/// The Molin layers for the laminar estimate, with the n = 1 mode of `branch`: (layers, k, ω,
+/// shape).
+fn molin_mode(branch: &str) -> (Vec<Layer>, f64, f64, Vec<f64>) {
+    let c = Config::default();
+    let l = &c.layers;
+    let specs: Vec<LayerSpec> = (0..l.density.len())
+        .map(|i| LayerSpec {
+            density: l.density[i],
+            thickness: l.thickness[i],
+            sigma_top: l.surface_tension[i],
+        })
+        .collect();
+    let ms = modes::natural_modes(&specs, c.tank.length, 9.81, 1).unwrap();
+    let m = modes::find_branch(&ms, branch).unwrap();
+    let layers = (0..l.density.len())
+        .map(|i| Layer {
+            rho: l.density[i],
+            nu: l.viscosity[i] / l.density[i],
+            h: l.thickness[i],
+        })
+        .collect();
+    (layers, m.k, m.omega, m.shape.clone())
+}
+
+/// The laminar estimate agrees with the one-layer closed form of the shared notes (walls and
+/// bottom), to 1 %: a check of [`laminar_zeta_layers`] itself, quoted beside row j.
+#[test]
+fn j0_laminar_estimate_one_layer() {
+    let (l, h, nu, g) = (0.6, 0.2, 1e-6, 9.81);
+    let k = PI / l;
+    let omega = (g * k * (k * h).tanh()).sqrt();
+    let lay = [Layer { rho: 1000.0, nu, h }];
+    let ours = laminar_zeta_layers(&lay, &[1.0], k, omega, l, g);
+    let closed = laminar_zeta_free_surface(l, h, nu, g) - 2.0 * nu * k * k / omega;
+    println!("laminar zeta, one layer: {ours:.3e} (closed form {closed:.3e})");
+    for branch in ["in_phase", "anti_phase"] {
+        let (layers, k, omega, shape) = molin_mode(branch);
+        let z = laminar_zeta_layers(&layers, &shape, k, omega, 1.08, 9.81);
+        println!("laminar zeta, Molin n = 1 {branch} ({omega:.3} rad/s): {z:.2e}");
+    }
+    assert!((ours - closed).abs() < 0.01 * closed, "{ours} vs {closed}");
+}
+
+/// Row j, standing wave: the row c tank (0.6 m, water 0.2 m deep, dx = 0.01 m, Δt 0.002 s)
+/// started in its first mode (0.01 m), 10.5 periods: ζ ≤ 0.003 by logarithmic decrement
+/// (laminar boundary-layer estimate 6.0e-4).
+#[test]
+#[ignore = "fails: measured zeta = 0.0125 over 10 cycles (10.1 -> 3.2 mm; 0.0088 at dt 0.001 s: about half is the \
+            backward-Euler position update of the projection, omega dt / 2 = 0.0063); laminar estimate 6.0e-4"]
+fn j_standing_wave_free_decay() {
+    let mut cfg = water_tank(molin(0.01, 0.002));
+    cfg.initial.mode = 1;
+    cfg.initial.branch = "free_surface".into();
+    cfg.initial.amplitude = 0.01;
+    cfg.probes.x = vec![0.02];
+    cfg.run.output_rate = 100.0;
+    let k = PI / 0.6;
+    let omega = (9.81 * k * (k * 0.2f64).tanh()).sqrt();
+    let (z, w, cyc, a0, a1) = free_decay(&cfg, 0, 2.0 * PI / omega, 10.5);
+    let lam = laminar_zeta_free_surface(0.6, 0.2, 1e-6, 9.81);
+    println!(
+        "row j, standing wave: zeta = {z:.4} over {cyc:.1} cycles (omega {w:.3} rad/s, {:.2} -> {:.2} mm); \
+         laminar estimate {lam:.1e}",
+        1e3 * a0,
+        1e3 * a1
+    );
+    assert!(cyc >= 9.5, "{cyc} cycles");
+    assert!(z <= 0.003, "zeta {z}");
+}
+
+/// Checks the free decay of the Molin n = 1 internal mode `branch` (started at 0.02 m,
+/// dx = 0.02 m, Δt 0.002 s, 10.5 periods) on interface column `col`: ζ ≤ `tol`.
+fn check_molin_decay(branch: &str, col: usize, tol: f64) {
+    let (layers, k, omega, shape) = molin_mode(branch);
+    let lam = laminar_zeta_layers(&layers, &shape, k, omega, 1.08, 9.81);
+    let mut cfg = molin(0.02, 0.002);
+    cfg.initial.mode = 1;
+    cfg.initial.branch = branch.into();
+    cfg.initial.amplitude = 0.02;
+    cfg.probes.x = vec![0.02];
+    let (z, w, cyc, a0, a1) = free_decay(&cfg, col, 2.0 * PI / omega, 10.5);
+    println!(
+        "row j, Molin {branch}: zeta = {z:.4} over {cyc:.1} cycles (omega {w:.3} rad/s, {:.2} -> {:.2} mm); \
+         laminar estimate {lam:.1e}",
+        1e3 * a0,
+        1e3 * a1
+    );
+    assert!(z <= tol, "zeta {z}");
+}
+
+/// Row j, Molin in-phase internal mode (1.830 rad/s), cyclohexane–water interface at the
+/// left wall: ζ ≤ 0.01.
+#[test]
+#[ignore = "fails: measured zeta = 0.022 (over 5 cycles of a 20 s record; 17.8 -> 9.1 mm); laminar estimate 1.6e-3"]
+fn j_molin_in_phase_free_decay() {
+    check_molin_decay("in_phase", 1, 0.01);
+}
+
+/// Row j, Molin anti-phase internal mode (1.049 rad/s), water–dichloromethane interface at
+/// the left wall: ζ ≤ 0.02.
+#[test]
+#[ignore = "fails: measured the interfaces fall from 19 to 2 mm within 15 s (zeta about 0.07); laminar estimate \
+            2.4e-3"]
+fn j_molin_anti_phase_free_decay() {
+    check_molin_decay("anti_phase", 2, 0.02);
+}
+
+/// Row l: during the Molin roll (1° at 1.83 rad/s about the bottom centre, dx = 0.02 m,
+/// Δt 0.002 s, 10 s), the loads from the momentum balance (the published ones) against the
+/// force and moment of the wall pressure (`probe::wall_pressure_load`, averaged over the same
+/// output intervals of 0.02 s), from t = 1 s on. Tolerance: the rms difference of F_x and of
+/// M_y within 10 % of the rms of their fluctuation about the mean (the sloshing part; the
+/// means, hydrostatic, agree to 0.15 % in row b), F_z's within 1 % of the weight. Viscous
+/// wall shear, which only the momentum balance contains, is far below that.
+#[test]
+fn l_loads_cross_check_in_motion() {
+    let mut cfg = molin(0.02, 0.002);
+    cfg.motion.roll.amplitude = 1.0;
+    cfg.motion.roll.frequency = 1.83;
+    cfg.motion.pivot_x = 0.54;
+    cfg.motion.pivot_z = 0.0;
+    let mut case = Case::new(&cfg).unwrap();
+    let weight: f64 = (0..case.solver.particles.len())
+        .map(|i| case.solver.mass(i) * 9.81)
+        .sum();
+    let mut meter = LoadMeter::new(&case.solver);
+    let (mut wall, mut nw) = ([0.0; 3], 0);
+    let (mut mom, mut prs): (Vec<[f64; 3]>, Vec<[f64; 3]>) = (vec![], vec![]);
+    let (out_dt, dt) = (0.02, 0.002);
+    let mut next_out = out_dt;
+    while case.solver.t < 10.0 - 1e-9 {
+        let kin = case.motion.kinematics(case.solver.t);
+        let st = case.solver.step(&kin, dt);
+        assert!(!st.diverged, "diverged at {}", case.solver.t);
+        meter.add(&st);
+        let kin1 = case.motion.kinematics(case.solver.t);
+        let w = probe::wall_pressure_load(&case.solver, &kin1);
+        (0..3).for_each(|k| wall[k] += w[k]);
+        nw += 1;
+        if case.solver.t >= next_out - 1e-9 {
+            let m = meter.take(&case.solver).unwrap();
+            if case.solver.t > 1.0 {
+                mom.push(m);
+                prs.push(wall.map(|v| v / nw as f64));
+            }
+            (wall, nw) = ([0.0; 3], 0);
+            next_out += out_dt;
+        }
+    }
+    let n = mom.len() as f64;
+    let rms = |f: &dyn Fn(usize) -> f64| ((0..mom.len()).map(|i| f(i).powi(2)).sum::<f64>() / n).sqrt();
+    for (k, name) in [(0, "Fx"), (1, "Fz"), (2, "My")] {
+        let mean = mom.iter().map(|m| m[k]).sum::<f64>() / n;
+        let fluct = rms(&|i| mom[i][k] - mean);
+        let diff = rms(&|i| mom[i][k] - prs[i][k]);
+        let mean_p = prs.iter().map(|m| m[k]).sum::<f64>() / n;
+        println!(
+            "row l: {name}: mean {mean:.2} (wall pressure {mean_p:.2}), fluctuation rms {fluct:.3}, \
+             rms difference {diff:.3} = {:.1} % of the fluctuation, {:.3} % of the weight",
+            100.0 * diff / fluct,
+            100.0 * diff / weight
+        );
+        if k == 1 {
+            assert!(diff < 0.01 * weight, "{name}: rms difference {diff} vs weight {weight}");
+        } else {
+            assert!(
+                diff < 0.1 * fluct,
+                "{name}: rms difference {diff} vs fluctuation {fluct}"
+            );
+        }
+    }
+}
+
+/// peer_sway (config/peer_sway.yaml: tank 1.08 m, water 0.3 m, sway 0.01 m at 4.0 rad/s) at
+/// spacing `dx`: runs 10 s without divergence, and the left-probe elevation (x = 0.02 m) over
+/// the first two periods against the linear theory of Faltinsen ([`linear_sway_elevation`]):
+/// the rms difference within 10 % of the largest linear elevation there.
+fn check_peer_sway(dx: f64) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/peer_sway.yaml");
+    let mut cfg = Config::from_file(&path).unwrap();
+    cfg.solver.dt *= dx / cfg.solver.dx;
+    cfg.solver.dx = dx;
+    let mut case = Case::new(&cfg).unwrap();
+    let s = simulate(&mut case, 10.0, |_, _| {});
+    let (amp, omega) = (cfg.motion.sway.amplitude, cfg.motion.sway.frequency);
+    let sigma_rho = cfg.layers.surface_tension[0] / cfg.layers.density[0];
+    let rest = s.columns[0][0];
+    let t_end = 2.0 * 2.0 * PI / omega;
+    let (mut d2, mut n, mut peak) = (0.0, 0.0, 0.0f64);
+    for (i, &t) in s.t.iter().enumerate().filter(|(_, &t)| t <= t_end) {
+        let lin = linear_sway_elevation(1.08, 0.3, 9.81, sigma_rho, amp, omega, 0.02, t);
+        d2 += (s.columns[0][i] - rest - lin).powi(2);
+        n += 1.0;
+        peak = peak.max(lin.abs());
+    }
+    let rel = (d2 / n).sqrt() / peak;
+    println!(
+        "peer_sway dx {dx}: diverged at {:?}; first two periods: rms difference from linear theory {:.2} mm = {:.1} % \
+         of its peak {:.2} mm",
+        s.diverged_at,
+        1e3 * (d2 / n).sqrt(),
+        100.0 * rel,
+        1e3 * peak
+    );
+    assert!(rel < 0.1, "rms difference {:.1} % of the linear peak", 100.0 * rel);
+    assert_eq!(s.diverged_at, None, "solver diverged at {:?} s", s.diverged_at);
+}
+
+/// peer_sway at dx = 0.01 m (its configured resolution).
+#[test]
+fn peer_sway_dx_001_linear_theory() {
+    check_peer_sway(0.01);
+}
+
+/// peer_sway at dx = 0.02 m.
+#[test]
+fn peer_sway_dx_002_linear_theory() {
+    check_peer_sway(0.02);
+}
