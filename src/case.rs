@@ -1,9 +1,9 @@
 //! Builds a solver, its motion and its probes from a validated configuration.
 
-use crate::config::Config;
+use crate::config::{Config, DtMode};
 use crate::modes::{self, LayerSpec};
 use crate::motion::{self, Motion};
-use crate::mps::{Geometry, Interface, Params, Particles, Phase, Solver};
+use crate::mps::{Geometry, Interface, Particles, Phase, Solver};
 
 /// A ready-to-run case.
 pub struct Case {
@@ -14,59 +14,6 @@ pub struct Case {
     pub rest_levels: Vec<f64>,
     /// Interface names, free surface first ("free_surface", "upper/lower", ...).
     pub interface_names: Vec<String>,
-}
-
-/// MPS parameters from the solver configuration.
-pub fn params(cfg: &Config) -> Params {
-    let s = &cfg.solver;
-    Params {
-        dx: s.dx,
-        re: s.re,
-        re_lap: s.re_lap,
-        rs: s.rs,
-        gamma: s.gamma,
-        surface_n_low: s.surface_n_low,
-        surface_n_high: s.surface_n_high,
-        surface_f: s.surface_f,
-        ppe_tol: s.ppe_tol,
-        ppe_max_iter: s.ppe_max_iter,
-        deflation_cell: s.ppe_deflation_cell,
-        density_smoothing: s.density_smoothing,
-        tension: s.tension,
-        wall_guard: s.wall_guard,
-        clamp_negative_pressure: s.clamp_negative_pressure,
-        collision_distance: s.collision_distance,
-        collision_restitution: s.collision_restitution,
-        stabilization: s.stabilization,
-        stabilization_speed: s.stabilization_speed,
-        surface_relaxation: s.surface_relaxation,
-        shifting: s.shifting,
-        artificial_viscosity: s.artificial_viscosity,
-        compression_only: s.density_compression_only,
-        volume_weights: s.volume_weights,
-        density_kernel: if s.density_kernel == "mps" {
-            crate::mps::DensityKernel::Mps
-        } else {
-            crate::mps::DensityKernel::Wendland
-        },
-        re_density: s.re_density,
-        projection: if s.projection == "paper" {
-            crate::mps::Projection::Paper
-        } else {
-            crate::mps::Projection::Exact
-        },
-        variable_density_ppe: s.variable_density_ppe,
-        divergence_speed: 20.0,
-        virtual_air: s.virtual_air,
-        hydrostatic_air: s.hydrostatic_air,
-        divergence_free_slip: s.divergence_free_slip,
-        split_density_correction: s.split_density_correction,
-        gradient: match s.gradient.as_str() {
-            "pmin" => crate::mps::Gradient::Pmin,
-            "symmetric" => crate::mps::Gradient::Symmetric,
-            _ => crate::mps::Gradient::Corrected,
-        },
-    }
 }
 
 /// Linear-theory layers of the configuration.
@@ -216,7 +163,7 @@ impl Case {
             height: cfg.tank.height,
             periodic_x: cfg.tank.periodic_x,
         };
-        let solver = Solver::new(geom, phases, interfaces, params(cfg), p);
+        let solver = Solver::new(geom, phases, interfaces, cfg.solver.params.clone(), p);
         Ok(Self {
             cfg: cfg.clone(),
             solver,
@@ -229,10 +176,9 @@ impl Case {
     /// Time step for the next step (fixed, or CFL-limited with `solver.dt` as the cap).
     pub fn next_dt(&self) -> f64 {
         let s = &self.cfg.solver;
-        if s.dt_mode == "cfl" {
-            self.solver.cfl_dt(s.courant, s.dt)
-        } else {
-            s.dt
+        match s.dt_mode {
+            DtMode::Cfl => self.solver.cfl_dt(s.courant, s.dt),
+            DtMode::Fixed => s.dt,
         }
     }
 }

@@ -569,7 +569,7 @@ fn i_determinism() {
 #[test]
 fn projection_keeps_a_divergence_free_field() {
     let mut cfg = molin(0.01, 0.002);
-    cfg.solver.projection = "exact".into();
+    cfg.solver.projection = slosh::mps::Projection::Exact;
     cfg.solver.volume_weights = true;
     one_step_projection(cfg);
 }

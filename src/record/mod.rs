@@ -22,11 +22,11 @@
 //! # Ok::<(), RecordError>(())
 //! ```
 
-pub mod config;
 pub mod offline;
+pub mod rules;
 pub mod schema;
 
-pub use config::RecordConfig;
+pub use crate::config::RecordConfig;
 
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -38,7 +38,8 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 /// CDR bytes of a message as on the wire: encapsulation header `00 01 00 00` (CDR, little
-/// endian) then the little-endian CDR body.
+/// endian) then the little-endian CDR body. The one encoder of the crate: the node publishes
+/// and taps these bytes too, so a bag holds what went over the wire.
 pub fn cdr<T: Serialize>(msg: &T) -> Vec<u8> {
     let mut out = vec![0x00, 0x01, 0x00, 0x00];
     // serialising plain serde structs into memory cannot fail short of a broken Serialize impl

@@ -50,16 +50,6 @@ pub struct TapStatus {
 pub struct NoTap;
 impl Tap for NoTap {}
 
-/// CDR bytes of a message with the little-endian encapsulation header `00 01 00 00`.
-pub fn cdr_bytes<T: serde::Serialize>(m: &T) -> Vec<u8> {
-    let mut out = vec![0u8, 1, 0, 0];
-    match cdr_encoding::to_vec::<T, byteorder::LittleEndian>(m) {
-        Ok(b) => out.extend(b),
-        Err(e) => tracing::error!("CDR serialisation failed: {e}"),
-    }
-    out
-}
-
 /// ns since the Unix epoch, wall clock.
 pub fn wall_ns() -> i64 {
     std::time::SystemTime::now()
@@ -142,7 +132,7 @@ mod tests {
             },
             pose: Pose::default(),
         };
-        let b = cdr_bytes(&m);
+        let b = crate::record::cdr(&m);
         // header, sec, nanosec, string length 3 ("ab\0"), 3 bytes + 1 padding (f64 align 8), then 7 f64
         assert_eq!(&b[..4], &[0, 1, 0, 0]);
         assert_eq!(&b[4..12], &[1, 0, 0, 0, 2, 0, 0, 0]);
@@ -156,7 +146,7 @@ mod tests {
             .0;
         assert_eq!(back, m);
         let odom = Odometry::default();
-        let ob = cdr_bytes(&odom);
+        let ob = crate::record::cdr(&odom);
         let back: Odometry = cdr_encoding::from_bytes::<Odometry, byteorder::LittleEndian>(&ob[4..])
             .unwrap()
             .0;

@@ -3,7 +3,7 @@
 
 use super::args::RosArgs;
 use super::params::{NodeParams, PType, ParamSet};
-use super::{cdr_bytes, wall_ns, Ring, Tap};
+use super::{wall_ns, Ring, Tap};
 use crate::case::Case;
 use crate::config::{Config, MotionConfig};
 use crate::motion::platform::{Event, PlatformConfig, PlatformMotion, Sample};
@@ -11,6 +11,7 @@ use crate::motion::{self, Motion};
 use crate::mps::Kinematics;
 use crate::msgs::*;
 use crate::probe::{self, LoadMeter};
+use crate::record::cdr as cdr_bytes;
 use ros2_client::parameters::raw;
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 use ros2_client::rcl_interfaces as rcl;

@@ -2,8 +2,8 @@
 //! `solver.dx`) plus the node's own settings ([`NodeParams`]: inputs, mount, frames, output
 //! rates). Values are kept as YAML values (what parameter files hold) and converted to ROS
 //! parameter values at the service boundary. Descriptions of the `Config` parameters are the
-//! doc comments of src/config.rs (units, defaults and ranges), read at build time so they
-//! cannot drift from the code.
+//! doc comments of src/config/*.rs and, for the solver parameters, src/mps/params.rs (units,
+//! defaults and ranges), read at build time so they cannot drift from the code.
 
 use crate::config::Config;
 use serde::{Deserialize, Serialize};
@@ -303,13 +303,28 @@ pub struct ParamSet {
     pub values: BTreeMap<String, Value>,
 }
 
-/// Doc comments of the config structs: (`<prefix>.<field>`, text).
+/// Doc comments of the config structs: (`<prefix>.<field>`, text), the first paragraph of
+/// each (the unit, default and range; later paragraphs are notes for the code's readers).
+/// A field's key is its `#[serde(rename = "...")]` where it has one; `#[serde(skip)]` fields
+/// are no parameters.
 fn config_docs() -> BTreeMap<String, String> {
-    let src = concat!(include_str!("../config.rs"), "\n", include_str!("../record/config.rs"));
+    let src = [
+        include_str!("../config/tank.rs"),
+        include_str!("../config/layers.rs"),
+        include_str!("../config/solver.rs"),
+        include_str!("../mps/params.rs"),
+        include_str!("../config/motion.rs"),
+        include_str!("../config/initial.rs"),
+        include_str!("../config/probes.rs"),
+        include_str!("../config/run.rs"),
+        include_str!("../config/record.rs"),
+    ]
+    .join("\n");
     let prefixes: BTreeMap<&str, Vec<&str>> = [
         ("TankConfig", vec!["tank"]),
         ("LayersConfig", vec!["layers"]),
         ("SolverConfig", vec!["solver"]),
+        ("Params", vec!["solver"]),
         ("MotionConfig", vec!["motion"]),
         ("HarmonicConfig", vec!["motion.roll", "motion.sway", "motion.heave"]),
         ("InitialConfig", vec!["initial"]),
@@ -322,6 +337,10 @@ fn config_docs() -> BTreeMap<String, String> {
     let mut out = BTreeMap::new();
     let mut current: Option<&Vec<&str>> = None;
     let mut doc: Vec<&str> = vec![];
+    // the doc's first paragraph is complete (a blank `///` line was seen)
+    let mut first_done = false;
+    let mut rename: Option<&str> = None;
+    let mut skip = false;
     let mut last_doc = String::new();
     for line in src.lines() {
         let t = line.trim();
@@ -329,14 +348,26 @@ fn config_docs() -> BTreeMap<String, String> {
             let name = rest.split(|c: char| !c.is_alphanumeric()).next().unwrap_or("");
             current = prefixes.get(name);
             doc.clear();
+            first_done = false;
             continue;
         }
         if line.starts_with('}') {
             current = None;
         }
         if let Some(d) = t.strip_prefix("///") {
-            doc.push(d.trim());
+            let d = d.trim();
+            if d.is_empty() {
+                first_done = !doc.is_empty();
+            } else if !first_done {
+                doc.push(d);
+            }
             continue;
+        }
+        if let Some(attr) = t.strip_prefix("#[serde(") {
+            skip |= attr.starts_with("skip") || attr.starts_with("flatten");
+            if let Some(r) = attr.strip_prefix("rename = \"") {
+                rename = r.split('"').next();
+            }
         }
         if let (Some(pfx), Some(rest)) = (current, t.strip_prefix("pub ")) {
             if let Some((field, _)) = rest.split_once(':') {
@@ -346,14 +377,19 @@ fn config_docs() -> BTreeMap<String, String> {
                 } else {
                     doc.join(" ")
                 };
-                for p in pfx {
-                    out.insert(format!("{p}.{field}"), text.clone());
+                if !skip {
+                    for p in pfx {
+                        out.insert(format!("{p}.{}", rename.unwrap_or(field)), text.clone());
+                    }
                 }
                 last_doc = text;
             }
         }
         if !t.starts_with("#[") {
             doc.clear();
+            first_done = false;
+            rename = None;
+            skip = false;
         }
     }
     out
@@ -541,6 +577,25 @@ mod tests {
         assert!(p.decls["motion.pivot_z"].description.contains("pivot"));
         assert!(p.decls["motion.roll.amplitude"].description.contains("degrees"));
         assert_eq!(p.decls["solver.ppe_max_iter"].ty, PType::Integer);
+        // the solver keys take their text from mps::Params: unit, default and range
+        for (k, d) in p.decls.iter().filter(|(k, _)| k.starts_with("solver.")) {
+            assert!(d.description.contains("Default"), "{k}: {}", d.description);
+            assert!(
+                !d.description.contains("[`"),
+                "{k}: a rustdoc link in {}",
+                d.description
+            );
+            if matches!(d.ty, PType::Double | PType::Integer) {
+                assert!(d.description.to_lowercase().contains("range"), "{k}: {}", d.description);
+            }
+        }
+        assert!(p.decls["solver.ppe_deflation_cell"].description.contains("deflated CG"));
+        assert!(p.decls["solver.density_compression_only"]
+            .description
+            .contains("compression"));
+        assert!(!p.decls.contains_key("solver.divergence_speed") && !p.decls.contains_key("solver.params"));
+        // the first paragraph only: the notes below it are for the code's readers
+        assert!(!p.decls["solver.stabilization"].description.contains("Why:"));
         assert_eq!(p.decls["probes.x"].ty, PType::DoubleArray);
         assert_eq!(p.decls["layers.names"].ty, PType::StringArray);
         assert_eq!(p.decls["mount.xyz"].ty, PType::DoubleArray);
@@ -587,6 +642,23 @@ mod tests {
             ]
         );
         assert_eq!(pfx, vec!["motion.roll"]);
+    }
+
+    /// Every shipped parameter file loads as the node loads it.
+    #[test]
+    fn every_shipped_parameter_file_resolves() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config");
+        let mut n = 0;
+        for f in std::fs::read_dir(&dir).unwrap() {
+            let path = f.unwrap().path();
+            if path.extension().is_some_and(|e| e == "yaml") {
+                let mut p = ParamSet::declare();
+                p.apply_file(&path, "slosh_node").unwrap();
+                p.resolve().unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                n += 1;
+            }
+        }
+        assert!(n >= 5, "{n} files");
     }
 
     #[test]

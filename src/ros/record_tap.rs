@@ -173,7 +173,7 @@ mod tests {
             tap.tap(
                 "/loads",
                 "geometry_msgs/msg/WrenchStamped",
-                &super::super::cdr_bytes(&m),
+                &crate::record::cdr(&m),
                 1_000 + k,
                 3_000_000_005,
             );
