@@ -198,7 +198,7 @@ fn l_loads_cross_check_in_motion() {
 
 /// peer_sway (config/peer_sway.yaml: tank 1.08 m, water 0.3 m, sway 0.01 m at 4.0 rad/s) at
 /// spacing `dx`: runs 10 s without divergence, and the left-probe elevation (x = 0.02 m) over
-/// the first two periods against the linear theory of Faltinsen ([`linear_sway_elevation`]):
+/// the first two periods against the linear theory of Faltinsen ([`SwayTank::elevation`]):
 /// the rms difference within 10 % of the largest linear elevation there.
 fn check_peer_sway(dx: f64) {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/peer_sway.yaml");
@@ -211,9 +211,17 @@ fn check_peer_sway(dx: f64) {
     let sigma_rho = cfg.layers.surface_tension[0] / cfg.layers.density[0];
     let rest = s.columns[0][0];
     let t_end = 2.0 * 2.0 * PI / omega;
+    let tank = SwayTank {
+        l: 1.08,
+        h: 0.3,
+        g: 9.81,
+        sigma_rho,
+        amp,
+        omega,
+    };
     let (mut d2, mut n, mut peak) = (0.0, 0.0, 0.0f64);
     for (i, &t) in s.t.iter().enumerate().filter(|(_, &t)| t <= t_end) {
-        let lin = linear_sway_elevation(1.08, 0.3, 9.81, sigma_rho, amp, omega, 0.02, t);
+        let lin = tank.elevation(0.02, t);
         d2 += (s.columns[0][i] - rest - lin).powi(2);
         n += 1.0;
         peak = peak.max(lin.abs());

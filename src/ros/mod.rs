@@ -59,16 +59,6 @@ pub struct TapStatus {
 pub struct NoTap;
 impl Tap for NoTap {}
 
-/// CDR bytes of a message with the little-endian encapsulation header `00 01 00 00`.
-pub fn cdr_bytes<T: serde::Serialize>(m: &T) -> Vec<u8> {
-    let mut out = vec![0u8, 1, 0, 0];
-    match cdr_encoding::to_vec::<T, byteorder::LittleEndian>(m) {
-        Ok(b) => out.extend(b),
-        Err(e) => tracing::error!("CDR serialisation failed: {e}"),
-    }
-    out
-}
-
 /// Hands one message to the tap as CDR bytes (serialised only when the tap wants them).
 pub(crate) fn tap_msg<T: serde::Serialize + crate::msgs::RosType>(
     tap: &dyn Tap,
@@ -78,7 +68,7 @@ pub(crate) fn tap_msg<T: serde::Serialize + crate::msgs::RosType>(
     pub_ns: i64,
 ) {
     if tap.enabled() {
-        tap.tap(topic, T::TYPE_NAME, &cdr_bytes(m), log_ns, pub_ns);
+        tap.tap(topic, T::TYPE_NAME, &crate::record::cdr(m), log_ns, pub_ns);
     }
 }
 
@@ -188,7 +178,7 @@ mod tests {
             },
             pose: Pose::default(),
         };
-        let b = cdr_bytes(&m);
+        let b = crate::record::cdr(&m);
         // header, sec, nanosec, string length 3 ("ab\0"), 3 bytes + 1 padding (f64 align 8), then 7 f64
         assert_eq!(&b[..4], &[0, 1, 0, 0]);
         assert_eq!(&b[4..12], &[1, 0, 0, 0, 2, 0, 0, 0]);
@@ -202,7 +192,7 @@ mod tests {
             .0;
         assert_eq!(back, m);
         let odom = Odometry::default();
-        let ob = cdr_bytes(&odom);
+        let ob = crate::record::cdr(&odom);
         let back: Odometry = cdr_encoding::from_bytes::<Odometry, byteorder::LittleEndian>(&ob[4..])
             .unwrap()
             .0;

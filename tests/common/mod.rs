@@ -191,22 +191,34 @@ pub fn laminar_zeta_layers(layers: &[Layer], shape: &[f64], k: f64, omega: f64, 
     diss / (2.0 * omega * energy)
 }
 
-/// Linear potential-flow elevation (m) at `x` (from the left wall) of one layer of depth `h`
-/// in a tank of length `l`, started at rest relative to the tank and forced by the tank-origin
-/// acceleration `a(t) = −A ω² sin ωt` (sway `A sin ωt`), undamped, with surface tension σ/ρ
-/// (`sigma_rho`, m³/s²): `η = Σ_n odd β_n cos(k_n x)`,
-/// `β̈_n + ω_n² β_n = (4/(nπ)) tanh(k_n h) a(t)` (Faltinsen & Timokha 2009), so
-/// `β_n = Γ_n (−Aω²)/(ω_n² − ω²) (sin ωt − (ω/ω_n) sin ω_n t)`. A tank accelerating toward +x
-/// raises the liquid at the left wall. Modes up to n = 99.
-pub fn linear_sway_elevation(l: f64, h: f64, g: f64, sigma_rho: f64, amp: f64, omega: f64, x: f64, t: f64) -> f64 {
-    let mut eta = 0.0;
-    for n in (1..100).step_by(2) {
-        let k = n as f64 * std::f64::consts::PI / l;
-        let wn = ((g * k + sigma_rho * k.powi(3)) * (k * h).tanh()).sqrt();
-        let gamma = 4.0 / (n as f64 * std::f64::consts::PI) * (k * h).tanh();
-        let beta = gamma * (-amp * omega * omega) / (wn * wn - omega * omega)
-            * ((omega * t).sin() - omega / wn * (wn * t).sin());
-        eta += beta * (k * x).cos();
+/// One layer of depth `h` in a tank of length `l` under sway `amp · sin(omega t)`, for
+/// [`SwayTank::elevation`]; `sigma_rho` is σ/ρ (m³/s²).
+pub struct SwayTank {
+    pub l: f64,
+    pub h: f64,
+    pub g: f64,
+    pub sigma_rho: f64,
+    pub amp: f64,
+    pub omega: f64,
+}
+
+impl SwayTank {
+    /// Linear potential-flow elevation (m) at `x` (from the left wall), started at rest
+    /// relative to the tank and forced by the tank-origin acceleration `a(t) = −A ω² sin ωt`,
+    /// undamped: `η = Σ_n odd β_n cos(k_n x)`, `β̈_n + ω_n² β_n = (4/(nπ)) tanh(k_n h) a(t)`
+    /// (Faltinsen & Timokha 2009), so `β_n = Γ_n (−Aω²)/(ω_n² − ω²) (sin ωt − (ω/ω_n) sin ω_n t)`.
+    /// A tank accelerating toward +x raises the liquid at the left wall. Modes up to n = 99.
+    pub fn elevation(&self, x: f64, t: f64) -> f64 {
+        let (omega, amp) = (self.omega, self.amp);
+        let mut eta = 0.0;
+        for n in (1..100).step_by(2) {
+            let k = n as f64 * std::f64::consts::PI / self.l;
+            let wn = ((self.g * k + self.sigma_rho * k.powi(3)) * (k * self.h).tanh()).sqrt();
+            let gamma = 4.0 / (n as f64 * std::f64::consts::PI) * (k * self.h).tanh();
+            let beta = gamma * (-amp * omega * omega) / (wn * wn - omega * omega)
+                * ((omega * t).sin() - omega / wn * (wn * t).sin());
+            eta += beta * (k * x).cos();
+        }
+        eta
     }
-    eta
 }
