@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{layers, molin, water_tank};
+use common::{layers, molin, standing_wave, water_tank};
 use slosh::case::Case;
 use slosh::config::Config;
 use slosh::mps::{JacobiCg, LinearSolver, SparseSym};
@@ -123,14 +123,7 @@ fn a1_hydrostatic_one_layer() {
 /// Tank 0.6 m, water 0.2 m deep, dx = 0.01 m, amplitude 0.01 m, 4 periods.
 #[test]
 fn c_standing_wave_frequency() {
-    let mut cfg = water_tank(molin(0.01, 0.002));
-    cfg.initial.mode = 1;
-    cfg.initial.branch = "free_surface".into();
-    cfg.initial.amplitude = 0.01;
-    cfg.probes.x = vec![0.02];
-    cfg.run.output_rate = 100.0;
-    let k = std::f64::consts::PI / 0.6;
-    let exact = (9.81 * k * (k * 0.2f64).tanh()).sqrt();
+    let (cfg, exact) = standing_wave();
     let mut case = Case::new(&cfg).unwrap();
     let s = simulate(&mut case, 4.0 * 2.0 * std::f64::consts::PI / exact, |_, _| {});
     assert_eq!(s.diverged_at, None, "solver diverged at {:?} s", s.diverged_at);

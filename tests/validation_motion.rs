@@ -70,17 +70,11 @@ fn j0_laminar_estimate_one_layer() {
 /// started in its first mode (0.01 m), 10.5 periods: ζ ≤ 0.003 by logarithmic decrement
 /// (laminar boundary-layer estimate 6.0e-4).
 #[test]
-#[ignore = "fails: measured zeta = 0.0125 over 10 cycles (10.1 -> 3.2 mm; 0.0088 at dt 0.001 s: about half is the \
-            backward-Euler position update of the projection, omega dt / 2 = 0.0063); laminar estimate 6.0e-4"]
+#[ignore = "fails: measured zeta = 0.0126 over 9.5 cycles (8.86 -> 4.31 mm); laminar estimate 6.0e-4. Half of it is \
+            the projection's position update, which damps the restoring pressure as backward Euler does (omega dt / 2 = \
+            0.0063; 0.0088 at dt 0.001 s)"]
 fn j_standing_wave_free_decay() {
-    let mut cfg = water_tank(molin(0.01, 0.002));
-    cfg.initial.mode = 1;
-    cfg.initial.branch = "free_surface".into();
-    cfg.initial.amplitude = 0.01;
-    cfg.probes.x = vec![0.02];
-    cfg.run.output_rate = 100.0;
-    let k = PI / 0.6;
-    let omega = (9.81 * k * (k * 0.2f64).tanh()).sqrt();
+    let (cfg, omega) = standing_wave();
     let (z, w, cyc, a0, a1) = free_decay(&cfg, 0, 2.0 * PI / omega, 10.5);
     let lam = laminar_zeta_free_surface(0.6, 0.2, 1e-6, 9.81);
     println!(
@@ -116,7 +110,8 @@ fn check_molin_decay(branch: &str, col: usize, tol: f64) {
 /// Row j, Molin in-phase internal mode (1.830 rad/s), cyclohexane–water interface at the
 /// left wall: ζ ≤ 0.01.
 #[test]
-#[ignore = "fails: measured zeta = 0.022 (over 5 cycles of a 20 s record; 17.8 -> 9.1 mm); laminar estimate 1.6e-3"]
+#[ignore = "fails: measured zeta = 0.0186 over 10 cycles (15.85 -> 5.10 mm); laminar estimate 1.3e-3. Over 12 s the \
+            pair spring makes most of it: 0.029 at c_s 1.0 m/s, 0.016 at 0.5, 0.013 with the spring off and shifting 0.05"]
 fn j_molin_in_phase_free_decay() {
     check_molin_decay("in_phase", 1, 0.01);
 }
@@ -174,6 +169,21 @@ fn l_loads_cross_check_in_motion() {
     }
     let n = mom.len() as f64;
     let rms = |f: &dyn Fn(usize) -> f64| ((0..mom.len()).map(|i| f(i).powi(2)).sum::<f64>() / n).sqrt();
+    // printed for the record, not asserted: the same comparison after a centred 0.5 s moving
+    // average of both series (the sloshing band, 1.83 rad/s, has a period of 3.4 s)
+    let t: Vec<f64> = (0..mom.len()).map(|i| i as f64 * out_dt).collect();
+    for (k, name) in [(0, "Fx"), (2, "My")] {
+        let a = moving_average(&t, &mom.iter().map(|m| m[k]).collect::<Vec<_>>(), 0.5);
+        let b = moving_average(&t, &prs.iter().map(|m| m[k]).collect::<Vec<_>>(), 0.5);
+        let mean = a.iter().sum::<f64>() / n;
+        let fluct = (a.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt();
+        let diff = (a.iter().zip(&b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / n).sqrt();
+        println!(
+            "row l, 0.5 s averages: {name}: fluctuation rms {fluct:.3}, rms difference {diff:.3} = {:.1} %",
+            100.0 * diff / fluct
+        );
+    }
+    let mut failures = vec![];
     for (k, name) in [(0, "Fx"), (1, "Fz"), (2, "My")] {
         let mean = mom.iter().map(|m| m[k]).sum::<f64>() / n;
         let fluct = rms(&|i| mom[i][k] - mean);
@@ -185,15 +195,18 @@ fn l_loads_cross_check_in_motion() {
             100.0 * diff / fluct,
             100.0 * diff / weight
         );
-        if k == 1 {
-            assert!(diff < 0.01 * weight, "{name}: rms difference {diff} vs weight {weight}");
+        let ok = if k == 1 {
+            diff < 0.01 * weight
         } else {
-            assert!(
-                diff < 0.1 * fluct,
-                "{name}: rms difference {diff} vs fluctuation {fluct}"
-            );
+            diff < 0.1 * fluct
+        };
+        if !ok {
+            failures.push(format!(
+                "{name}: rms difference {diff:.3}, fluctuation {fluct:.3}, weight {weight:.1}"
+            ));
         }
     }
+    assert!(failures.is_empty(), "{failures:?}");
 }
 
 /// peer_sway (config/peer_sway.yaml: tank 1.08 m, water 0.3 m, sway 0.01 m at 4.0 rad/s) at

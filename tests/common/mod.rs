@@ -30,6 +30,20 @@ pub fn water_tank(mut cfg: Config) -> Config {
     cfg
 }
 
+/// Rows c and j: the standing-wave tank at dx = 0.01 m, Δt 0.002 s, started in its first
+/// mode with 0.01 m at the walls, probe at x = 0.02 m sampled at 100 Hz; and the exact
+/// angular frequency ω² = g k tanh(k h) (rad/s).
+pub fn standing_wave() -> (Config, f64) {
+    let mut cfg = water_tank(molin(0.01, 0.002));
+    cfg.initial.mode = 1;
+    cfg.initial.branch = "free_surface".into();
+    cfg.initial.amplitude = 0.01;
+    cfg.probes.x = vec![0.02];
+    cfg.run.output_rate = 100.0;
+    let k = std::f64::consts::PI / 0.6;
+    (cfg, (9.81 * k * (k * 0.2f64).tanh()).sqrt())
+}
+
 /// The successive extrema of `y` from `t0` on (times refined by a parabola through three
 /// samples), alternating maximum / minimum: a run of same-kind extrema (noise) keeps its most
 /// extreme member.
