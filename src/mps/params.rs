@@ -73,8 +73,7 @@ pub struct Params {
     ///
     /// Why: the corrected gradient and the divergence of Eq. 7 do not see a row whose
     /// particles are displaced alternately up and down (a compression of the vertical pairs at
-    /// second order in n); it grew from noise in the three layers at rest until they diverged
-    /// at 4.8 s (7 s without tension, measured). A one-sided spring on compressed pairs
+    /// second order in n), so it grows from noise. A one-sided spring on compressed pairs
     /// restores it at first order and leaves the regular lattice untouched.
     pub stabilization: f64,
     /// m/s: speed c_s of that spring, ΔP = ρ_ij c_s² (r_DS − r)/dx; 0 = the quadratic
@@ -82,10 +81,9 @@ pub struct Params {
     ///
     /// The spring's speed c_s, ΔP_ij = ρ_iρ_j/(ρ_i+ρ_j)·c_s²·(r_DS − r_ij)/l0 (linear in the
     /// compression); 0 = Tsuruta's form ΔP_ij = ρ_iρ_j/(ρ_i+ρ_j)·((r_DS − r_ij)/Δt)², which is
-    /// second order and did not stop the growth (measured). Default 1.0: with 0.5 the resonant
-    /// Molin roll diverged at 8.6–11.2 s (three Δt), with 1.0 at 14.6–17.6 s, with 1.5 at 22.9 s
-    /// or not within 25 s; 1.5 costs accuracy (row d's in-phase error 0.85 → 1.83 %, and at
-    /// dx 0.04 the roll's heavy interface amplitude fell below the free surface's; measured).
+    /// second order and did not stop the growth. Default 1.0: a softer spring let the resonant
+    /// Molin roll diverge sooner, a stiffer one costs accuracy (at 1.5 row d's in-phase error
+    /// 0.85 → 1.83 %). The measurements are in CHANGELOG.md.
     pub stabilization_speed: f64,
     /// 1/s: stability aid outside the paper: a free-surface particle's velocity relaxes at this
     /// rate toward its neighbours' (pairwise, momentum-conserving; see README). 0 = off.
@@ -97,12 +95,9 @@ pub struct Params {
     /// [`super::stability`]).
     ///
     /// Why: a free-surface particle carries P = 0, so nothing in the PPE holds it to the liquid
-    /// beneath; pressure noise of the row below moves it unopposed. At the left wall of the
-    /// resonant Molin roll (Δt 0.0019 s), noise of 0.5 Pa (0.3 % of ρ g l0) gave the corner
-    /// surface particle a net 0.022 m/s² away from the wall at 0.6 s while the row below moved
-    /// toward it; the surface row slid 0.3 l0 over the row below within 0.4 s, the corner's
-    /// fastest particle ran at 0.08 m/s (0.017 at the undisturbed right wall) and the run diverged
-    /// at 9.0 s. With 5 /s the corner ran at 0.022 m/s and the run held 25 s (measured).
+    /// beneath; pressure noise of the row below moves it unopposed. At a side wall of the
+    /// resonant Molin roll the surface row slid over the row below until the run diverged; with
+    /// 5 /s it held 25 s (the trace is in CHANGELOG.md).
     pub surface_relaxation: f64,
     /// PPE in the variable-density form ∇·(ρ⁻¹∇P) (pair coefficient 2/(ρ_i+ρ_j)); false =
     /// Eq. 17 as printed (ρ_i outside the Laplacian). Identical for one phase. Default true.
@@ -129,17 +124,16 @@ pub struct Params {
     ///
     /// The missing part of the support carries P_i + ρ_i f·r instead of P = 0, so the PPE row
     /// is exact for a hydrostatic field (with P = 0 air a column at rest got 1.42 ρg·l0 one row
-    /// below the surface instead of 1.00 and its surface row lifted off, measured). The P = 0
-    /// air's diagonal is kept for the pressure change since the last step (lagged defect
-    /// correction): without it the near-surface projection overshoots and a standing wave
-    /// diverged within 0.7 s (measured).
+    /// below the surface instead of 1.00). The P = 0 air's diagonal is kept for the pressure
+    /// change since the last step (lagged defect correction): without it the near-surface
+    /// projection overshoots.
     pub hydrostatic_air: bool,
     /// Outside the paper: wall ghosts mirror only the wall-normal velocity in the divergence
     /// of Eq. 17 (free slip); viscosity keeps the no-slip ghosts of Eq. 20. Default true.
     ///
     /// The ghost velocities in the divergence of u* (Eq. 7) mirror only the wall-normal
     /// component. With no-slip ghosts the tangential flow over a disordered wall row reads as
-    /// divergence and the bottom rows of a standing wave broke up after 4.5 s (measured).
+    /// divergence and the bottom rows of a standing wave broke up.
     pub divergence_free_slip: bool,
     /// Outside the paper: the γ (density) part of Eq. 17 is solved separately and only
     /// shifts positions, adding no velocity. Default false (measured effect mixed, README).
@@ -193,11 +187,10 @@ pub struct Params {
     /// 33 % ahead at T = 0.84, see README). Default false (ω = 1).
     ///
     /// A free-surface particle's corrected gradient divides by a moment matrix about half the
-    /// interior one, so
-    /// with ω = 1 its velocity counts about twice in its neighbours' divergence: one step then
-    /// changed a divergence-free standing-wave field by 32 % at the surface (measured; 1.6 %
-    /// with the weights). Default off: a thin front of surface particles then barely enters
-    /// the constraints and runs ahead (dam break 33 % ahead of Martin & Moyce at T = 0.84).
+    /// interior one, so with ω = 1 its velocity counts about twice in its neighbours'
+    /// divergence (one step changed a divergence-free standing-wave field by 32 % at the
+    /// surface). Default off: with the weights a thin front of surface particles barely enters
+    /// the constraints and runs ahead.
     pub volume_weights: bool,
     /// Volume measure of Eq. 17's density term: "wendland" (below the free surface a Wendland
     /// C2 kernel sum of support `re_density`, far less biased by particle disorder than the MPS
@@ -223,10 +216,7 @@ pub enum DensityKernel {
     /// lattice value, and there a deficit is relaxed too; near the surface the paper's n as
     /// with `Mps`. Why: the MPS weight is convex, so a disordered arrangement at the right
     /// volume reads as compressed; relaxing it let sloshing liquid expand until its disorder
-    /// bias cancelled. The three-layer Molin roll had expanded 1.5 % by 6 s while the MPS n
-    /// read 0.999 n⁰ and the Wendland sum 0.984 (particle count 0.985 of the lattice's),
-    /// measured; with this measure the layers' centroids moved < 0.6 mm in 8 s (11.5 mm by 7 s
-    /// with `Mps`).
+    /// bias cancelled (the three-layer Molin roll by 1.5 % in 6 s).
     Wendland,
 }
 

@@ -4,10 +4,8 @@
 //! The paper solves ⟨∇²P⟩ = RHS with the MPS Laplacian (r_e = 4 l0) and then kicks the
 //! particles with a gradient at r_e = 2.1 l0. The two operators do not match: near the free
 //! surface and the walls, where the supports are truncated, the divergence left after the kick
-//! can exceed the one before for some particle patterns, so the step amplifies them. At
-//! dx = 0.02 m a water column at rest grew an odd–even (checkerboard) pattern below the
-//! surface at the wall corners by about 0.5 % per step and diverged after ~4.5 s; halving Δt
-//! halved the time to divergence (a per-step amplification).
+//! can exceed the one before for some particle patterns, so the step amplifies them (a water
+//! column at rest at dx = 0.02 m diverged after ~4.5 s; the trace is in CHANGELOG.md).
 //!
 //! Here the kick operator K (the first-order corrected gradient of Eq. 5's pair difference,
 //! with the pair coefficient 2/(ρ_i+ρ_j)) is primary, and the constraint operator is its
