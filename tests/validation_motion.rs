@@ -119,8 +119,8 @@ fn j_molin_in_phase_free_decay() {
 /// Row j, Molin anti-phase internal mode (1.049 rad/s), water–dichloromethane interface at
 /// the left wall: ζ ≤ 0.02.
 #[test]
-#[ignore = "fails: measured the interfaces fall from 19 to 2 mm within 15 s (zeta about 0.07); laminar estimate \
-            2.4e-3"]
+#[ignore = "fails: measured zeta = 0.0896 over 5 cycles (10.05 -> 0.65 mm, then below the 5 % noise floor); laminar \
+            estimate 3.1e-3"]
 fn j_molin_anti_phase_free_decay() {
     check_molin_decay("anti_phase", 2, 0.02);
 }
@@ -359,7 +359,8 @@ fn k_resonant_build_up_40_s_dx_001() {
 
 /// Row k at dx 0.02 m over 40 s, quoted beside the dx 0.01 m row (same tolerance).
 #[test]
-#[ignore = "not measured yet: 40 s at dx 0.02 m takes about 2 min of two free cores"]
+#[ignore = "fails: measured over 30-40 s cyclohexane/water 39.9 / 39.5 mm (-50 %), water/DCM 32.0 / 32.0 mm (-51 %) at \
+            the left / right wall, against 79.3 / 79.7 and 64.7 / 65.9 mm"]
 fn k_resonant_build_up_40_s_dx_002() {
     check_resonant_build_up(0.02, 40.0, 30.0, 0.15);
 }
