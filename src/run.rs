@@ -24,7 +24,8 @@ pub struct Series {
     pub wall_seconds: f64,
     /// Wall time of the solver's stages summed over the run (s).
     pub stage_times: StageTimes,
-    /// Wall time of the probe and load sampling (s).
+    /// Wall time of the probe and load sampling (s), after the first sample at the start; the
+    /// `on_output` callback (a progress bar) is not in it.
     pub probe_seconds: f64,
     pub clamped: usize,
     /// Simulation time at which the solver diverged (the run stopped there), if it did.

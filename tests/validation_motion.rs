@@ -24,8 +24,8 @@ fn free_decay(cfg: &Config, col: usize, period: f64, periods: f64) -> (f64, f64,
 }
 
 /// The Molin layers for the laminar estimate, with the n = 1 mode of `branch`: (layers, k, ω,
-/// shape).
-fn molin_mode(branch: &str) -> (Vec<Layer>, f64, f64, Vec<f64>) {
+/// shape, tank length).
+fn molin_mode(branch: &str) -> (Vec<Layer>, f64, f64, Vec<f64>, f64) {
     let c = Config::default();
     let l = &c.layers;
     let specs: Vec<LayerSpec> = (0..l.density.len())
@@ -44,7 +44,7 @@ fn molin_mode(branch: &str) -> (Vec<Layer>, f64, f64, Vec<f64>) {
             h: l.thickness[i],
         })
         .collect();
-    (layers, m.k, m.omega, m.shape.clone())
+    (layers, m.k, m.omega, m.shape.clone(), c.tank.length)
 }
 
 /// The laminar estimate agrees with the one-layer closed form of the shared notes (walls and
@@ -56,11 +56,12 @@ fn j0_laminar_estimate_one_layer() {
     let omega = (g * k * (k * h).tanh()).sqrt();
     let lay = [Layer { rho: 1000.0, nu, h }];
     let ours = laminar_zeta_layers(&lay, &[1.0], k, omega, l, g);
+    // the closed form includes the bulk term 2νk²/ω, which laminar_zeta_layers leaves out
     let closed = laminar_zeta_free_surface(l, h, nu, g) - 2.0 * nu * k * k / omega;
     println!("laminar zeta, one layer: {ours:.3e} (closed form {closed:.3e})");
     for branch in ["in_phase", "anti_phase"] {
-        let (layers, k, omega, shape) = molin_mode(branch);
-        let z = laminar_zeta_layers(&layers, &shape, k, omega, 1.08, 9.81);
+        let (layers, k, omega, shape, l) = molin_mode(branch);
+        let z = laminar_zeta_layers(&layers, &shape, k, omega, l, 9.81);
         println!("laminar zeta, Molin n = 1 {branch} ({omega:.3} rad/s): {z:.2e}");
     }
     assert!((ours - closed).abs() < 0.01 * closed, "{ours} vs {closed}");
@@ -90,8 +91,8 @@ fn j_standing_wave_free_decay() {
 /// Checks the free decay of the Molin n = 1 internal mode `branch` (started at 0.02 m,
 /// dx = 0.02 m, Δt 0.002 s, 10.5 periods) on interface column `col`: ζ ≤ `tol`.
 fn check_molin_decay(branch: &str, col: usize, tol: f64) {
-    let (layers, k, omega, shape) = molin_mode(branch);
-    let lam = laminar_zeta_layers(&layers, &shape, k, omega, 1.08, 9.81);
+    let (layers, k, omega, shape, l) = molin_mode(branch);
+    let lam = laminar_zeta_layers(&layers, &shape, k, omega, l, 9.81);
     let mut cfg = molin(0.02, 0.002);
     cfg.initial.mode = 1;
     cfg.initial.branch = branch.into();
@@ -110,7 +111,7 @@ fn check_molin_decay(branch: &str, col: usize, tol: f64) {
 /// Row j, Molin in-phase internal mode (1.830 rad/s), cyclohexane–water interface at the
 /// left wall: ζ ≤ 0.01.
 #[test]
-#[ignore = "fails: measured zeta = 0.0186 over 10 cycles (15.85 -> 5.10 mm); laminar estimate 1.3e-3. Over 12 s the \
+#[ignore = "fails: measured zeta = 0.0189 over 9.5 cycles (15.85 -> 5.49 mm); laminar estimate 1.3e-3. Over 12 s the \
             pair spring makes most of it: 0.029 at c_s 1.0 m/s, 0.016 at 0.5, 0.013 with the spring off and shifting 0.05"]
 fn j_molin_in_phase_free_decay() {
     check_molin_decay("in_phase", 1, 0.01);
@@ -149,6 +150,8 @@ fn l_loads_cross_check_in_motion() {
     let mut meter = LoadMeter::new(&case.solver);
     let (mut wall, mut nw) = ([0.0; 3], 0);
     let (mut mom, mut prs): (Vec<[f64; 3]>, Vec<[f64; 3]>) = (vec![], vec![]);
+    // its own loop rather than `simulate`: the wall pressure is integrated at every step, at
+    // the configured fixed Δt
     let (out_dt, dt) = (0.02, 0.002);
     let mut next_out = out_dt;
     while case.solver.t < 10.0 - 1e-9 {
@@ -178,9 +181,17 @@ fn l_loads_cross_check_in_motion() {
     for (k, name) in [(0, "Fx"), (2, "My")] {
         let a = moving_average(&t, &mom.iter().map(|m| m[k]).collect::<Vec<_>>(), 0.5);
         let b = moving_average(&t, &prs.iter().map(|m| m[k]).collect::<Vec<_>>(), 0.5);
-        let mean = a.iter().sum::<f64>() / n;
-        let fluct = (a.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt();
-        let diff = (a.iter().zip(&b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / n).sqrt();
+        // the averages are NaN within half a window of the ends
+        let pairs: Vec<(f64, f64)> = a
+            .iter()
+            .zip(&b)
+            .filter(|(x, _)| x.is_finite())
+            .map(|(x, y)| (*x, *y))
+            .collect();
+        let m = pairs.len() as f64;
+        let mean = pairs.iter().map(|p| p.0).sum::<f64>() / m;
+        let fluct = (pairs.iter().map(|p| (p.0 - mean).powi(2)).sum::<f64>() / m).sqrt();
+        let diff = (pairs.iter().map(|p| (p.0 - p.1).powi(2)).sum::<f64>() / m).sqrt();
         println!(
             "row l, 0.5 s averages: {name}: fluctuation rms {fluct:.3}, rms difference {diff:.3} = {:.1} %",
             100.0 * diff / fluct
@@ -251,8 +262,8 @@ fn check_peer_sway(dx: f64) {
         100.0 * rel,
         1e3 * peak
     );
-    assert!(rel < 0.1, "rms difference {:.1} % of the linear peak", 100.0 * rel);
     assert_eq!(s.diverged_at, None, "solver diverged at {:?} s", s.diverged_at);
+    assert!(rel < 0.1, "rms difference {:.1} % of the linear peak", 100.0 * rel);
 }
 
 /// peer_sway at dx = 0.01 m (its configured resolution).
@@ -324,7 +335,7 @@ fn check_resonant_build_up(dx: f64, duration: f64, t0: f64, tol: f64) {
                 1e3 * theirs,
                 100.0 * err
             );
-            if err.abs() > tol {
+            if err.is_nan() || err.abs() > tol {
                 failures.push(format!("{wall} {name}: {:.1} vs {:.1} mm", 1e3 * ours, 1e3 * theirs));
             }
         }

@@ -74,14 +74,17 @@ pub fn extrema(t: &[f64], y: &[f64], t0: f64) -> Vec<(f64, f64, bool)> {
     out
 }
 
-/// Centred moving average of `y` over `window` seconds (samples evenly spaced in `t`).
+/// Centred moving average of `y` over `window` seconds (samples evenly spaced in `t`); NaN
+/// within half a window of either end, where a centred window does not fit.
 pub fn moving_average(t: &[f64], y: &[f64], window: f64) -> Vec<f64> {
     let dt = (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64;
     let h = (0.5 * window / dt).round() as usize;
     (0..y.len())
         .map(|i| {
-            let (a, b) = (i.saturating_sub(h), (i + h).min(y.len() - 1));
-            y[a..=b].iter().sum::<f64>() / (b - a + 1) as f64
+            if i < h || i + h >= y.len() {
+                return f64::NAN;
+            }
+            y[i - h..=i + h].iter().sum::<f64>() / (2 * h + 1) as f64
         })
         .collect()
 }
@@ -89,8 +92,8 @@ pub fn moving_average(t: &[f64], y: &[f64], window: f64) -> Vec<f64> {
 /// Free decay of a record: the damping ratio ζ from the logarithmic decrement. The record is
 /// smoothed over a quarter of `period` (the expected period, s) to suppress other modes (a
 /// constant gain at the mode's own frequency, which cancels in ζ); then ln of the half
-/// peak-to-peak of each half cycle from `t0` on, down to 5 % of the first (the noise floor),
-/// is fitted by least squares against time. Returns (ζ, ω from the mean extremum spacing,
+/// peak-to-peak of each half cycle from `t0` on, up to the first half cycle below 5 % of the
+/// first one (the noise floor), is fitted by least squares against time. Returns (ζ, ω from the mean extremum spacing,
 /// cycles fitted, first and last half peak-to-peak of the smoothed record in m); `None` with
 /// fewer than four half cycles.
 pub fn log_decrement(t: &[f64], y: &[f64], t0: f64, period: f64) -> Option<(f64, f64, f64, f64, f64)> {
@@ -123,15 +126,18 @@ pub fn log_decrement(t: &[f64], y: &[f64], t0: f64, period: f64) -> Option<(f64,
     Some((-slope / omega, omega, cycles, amps[0].1, amps[amps.len() - 1].1))
 }
 
-/// Half peak-to-peak (m) of `y` over t ∈ [t0, t1].
+/// Half peak-to-peak (m) of `y` over t ∈ [t0, t1]; panics with fewer than two finite samples
+/// there (a record that does not reach the window must not read as a number).
 pub fn half_peak_to_peak(t: &[f64], y: &[f64], t0: f64, t1: f64) -> f64 {
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let (mut lo, mut hi, mut n) = (f64::INFINITY, f64::NEG_INFINITY, 0);
     for (&ti, &yi) in t.iter().zip(y) {
         if ti >= t0 && ti <= t1 && yi.is_finite() {
             lo = lo.min(yi);
             hi = hi.max(yi);
+            n += 1;
         }
     }
+    assert!(n >= 2, "{n} finite samples in [{t0}, {t1}] s");
     0.5 * (hi - lo)
 }
 
