@@ -28,6 +28,21 @@ pub fn layer_specs(cfg: &Config) -> Vec<LayerSpec> {
         .collect()
 }
 
+/// The modal model's inputs from the configuration (the `linear:` section, the layers, the
+/// probes and the tank's breadth).
+pub fn modal_spec(cfg: &Config) -> modes::forced::ModalSpec {
+    modes::forced::ModalSpec {
+        layers: layer_specs(cfg),
+        viscosity: cfg.layers.viscosity.clone(),
+        length: cfg.tank.length,
+        gravity: cfg.motion.gravity,
+        breadth: cfg.tank.breadth,
+        probes: cfg.probes.x.clone(),
+        modes_per_branch: cfg.linear.modes,
+        damping: cfg.linear.damping.clone(),
+    }
+}
+
 impl Case {
     pub fn new(cfg: &Config) -> Result<Self, String> {
         cfg.validate().map_err(|e| e.to_string())?;

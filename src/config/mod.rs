@@ -7,6 +7,7 @@
 mod error;
 mod initial;
 mod layers;
+mod linear;
 mod motion;
 mod probes;
 mod record;
@@ -17,6 +18,7 @@ mod tank;
 pub use error::ConfigError;
 pub use initial::InitialConfig;
 pub use layers::LayersConfig;
+pub use linear::LinearConfig;
 pub use motion::{HarmonicConfig, MotionConfig};
 pub use probes::ProbesConfig;
 pub use record::RecordConfig;
@@ -40,6 +42,8 @@ pub struct Config {
     pub run: RunConfig,
     /// Recording of the node's run to a rosbag2 bag (SPEC §7).
     pub record: RecordConfig,
+    /// The linear modal model beside the MPS (SPEC §6).
+    pub linear: LinearConfig,
 }
 
 impl Config {
@@ -116,7 +120,8 @@ impl Config {
         self.motion.validate()?;
         self.initial.validate()?;
         self.probes.validate(&self.tank)?;
-        self.run.validate()
+        self.run.validate()?;
+        self.linear.validate(self.layers.density.len())
     }
 }
 

@@ -14,9 +14,16 @@
 //! M_ii = rho_{i-1} coth(k h_{i-1}) + rho_i coth(k h_i),   M_{i,i+1} = -rho_i csch(k h_i).
 //! ```
 //!
+//! [`forced`] turns the modes into a forced, damped modal model and [`state_space`] exports
+//! it for control design.
+//!
 //! The module is both a user feature (`slosh modes` prints the table) and a
 //! test oracle: the particle solver's small-amplitude sloshing frequencies are
 //! checked against these values.
+
+pub mod damping;
+pub mod forced;
+pub mod state_space;
 
 use std::fmt;
 
@@ -128,7 +135,7 @@ fn validate(layers: &[LayerSpec], length: f64, g: f64, n: usize) -> Result<(), M
 }
 
 /// Stiffness diagonal K and tridiagonal mass matrix M (dense, N x N).
-fn matrices(layers: &[LayerSpec], k: f64, g: f64) -> (Vec<f64>, Vec<Vec<f64>>) {
+pub(crate) fn matrices(layers: &[LayerSpec], k: f64, g: f64) -> (Vec<f64>, Vec<Vec<f64>>) {
     let nl = layers.len();
     let mut kd = vec![0.0; nl];
     let mut m = vec![vec![0.0; nl]; nl];
