@@ -43,6 +43,10 @@ PKGS=(
   # test tools
   pytest==9.2.0
   numpy==2.4.6
+  # the README's state-space example (python-control) and its test
+  control==0.10.1
+  scipy==1.17.1
+  matplotlib==3.11.2
   # building msg/ into rclpy-usable type support
   ros-kilted-ament-cmake==2.7.3
   ros-kilted-ament-package==0.17.2

@@ -5,8 +5,9 @@
 static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 use clap::{Parser, Subcommand};
-use slosh::case::{layer_specs, Case};
+use slosh::case::{interface_names, layer_specs, modal_spec, Case};
 use slosh::config::Config;
+use slosh::modes::state_space::StateSpace;
 use slosh::record::offline::OfflineRecorder;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -20,8 +21,18 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Cmd {
-    /// Linear natural frequencies and mode shapes (n = 1..4) of the configured layers.
-    Modes { config: PathBuf },
+    /// Linear natural frequencies and mode shapes (n = 1..4) of the configured layers; with
+    /// --state-space, also the forced, damped modal model (the `linear:` section) as a JSON
+    /// state space (A, B, C, D) for control design.
+    Modes {
+        config: PathBuf,
+        /// Write the modal model's continuous-time state space to FILE (JSON).
+        #[arg(long, value_name = "FILE")]
+        state_space: Option<PathBuf>,
+        /// With --state-space: write the zero-order-hold discretisation with sample time DT (s).
+        #[arg(long, value_name = "DT", requires = "state_space")]
+        discrete: Option<f64>,
+    },
     /// Run a case offline and write probes.csv, loads.csv, summary.json, elevations.png.
     Run {
         config: PathBuf,
@@ -80,26 +91,44 @@ fn cpu_seconds() -> f64 {
     }
 }
 
+/// `slosh modes`: the table, and the state-space file when asked for.
+fn modes(config: &std::path::Path, state_space: Option<&std::path::Path>, discrete: Option<f64>) -> Result<(), String> {
+    let cfg = load(config, None)?;
+    let g = cfg.motion.gravity;
+    let table = slosh::modes::format_table(&layer_specs(&cfg), &cfg.layers.names, cfg.tank.length, g, 4)
+        .map_err(|e| e.to_string())?;
+    print!("{table}");
+    let Some(path) = state_space else {
+        return Ok(());
+    };
+    let model = slosh::modes::forced::ModalModel::new(&modal_spec(&cfg)).map_err(|e| e.to_string())?;
+    let (probes, interfaces) = (&cfg.probes.names, interface_names(&cfg));
+    let ss = match discrete {
+        Some(dt) if dt.is_finite() && dt > 0.0 => StateSpace::discrete(&model, probes, &interfaces, dt),
+        Some(dt) => return Err(format!("--discrete = {dt}: expected a positive sample time in s")),
+        None => StateSpace::continuous(&model, probes, &interfaces),
+    };
+    std::fs::write(path, ss.to_json()).map_err(|e| format!("{}: {e}", path.display()))?;
+    println!(
+        "state space: {} states, {} inputs, {} outputs ({}) -> {}",
+        ss.a.len(),
+        ss.inputs.len(),
+        ss.outputs.len(),
+        ss.time_domain,
+        path.display()
+    );
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.cmd {
-        Cmd::Modes { config } => match load(&config, None) {
-            Ok(cfg) => match slosh::modes::format_table(
-                &layer_specs(&cfg),
-                &cfg.layers.names,
-                cfg.tank.length,
-                cfg.motion.gravity,
-                4,
-            ) {
-                Ok(t) => {
-                    print!("{t}");
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    ExitCode::from(2)
-                }
-            },
+        Cmd::Modes {
+            config,
+            state_space,
+            discrete,
+        } => match modes(&config, state_space.as_deref(), discrete) {
+            Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
                 eprintln!("error: {e}");
                 ExitCode::from(2)
