@@ -278,40 +278,6 @@ fn peer_sway_dx_002_linear_theory() {
     check_peer_sway(0.02);
 }
 
-/// The ramped Molin roll of row k: 1° at 1.83 rad/s about the bottom centre, faded in over two
-/// periods (slosh's smoothstep, as the reference case), probes at both walls (x = 0.02 and
-/// 1.06 m), spacing `dx` with Δt = 0.1 dx/(m/s).
-fn molin_ramped_roll(dx: f64) -> Config {
-    let mut cfg = molin(dx, 0.1 * dx);
-    cfg.motion.roll.amplitude = 1.0;
-    cfg.motion.roll.frequency = 1.83;
-    cfg.motion.pivot_x = 0.54;
-    cfg.motion.pivot_z = 0.0;
-    cfg.motion.ramp_time = 2.0 * 2.0 * PI / 1.83;
-    cfg.probes.names = vec!["left".into(), "right".into()];
-    cfg.probes.x = vec![0.02, 1.06];
-    cfg
-}
-
-/// The independent reference of row k: multiphaseInterFoam (Debian `openfoam`, v1912) on the
-/// same case at 0.01 m, `tests/data/molin_roll_openfoam/dx0.01.csv`, written by
-/// `scripts/openfoam_case.py` (see its metadata there). Columns t, then left and right free
-/// surface, cyclohexane/water, water/DCM (m above the tank bottom).
-fn openfoam_reference() -> (Vec<f64>, Vec<Vec<f64>>) {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/molin_roll_openfoam/dx0.01.csv");
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut t = vec![];
-    let mut cols = vec![vec![]; 6];
-    for line in text.lines().skip(1) {
-        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap_or(f64::NAN)).collect();
-        t.push(v[0]);
-        for k in 0..6 {
-            cols[k].push(v[k + 1]);
-        }
-    }
-    (t, cols)
-}
-
 /// Row k: runs the ramped roll at `dx` for `duration` s and compares the half peak-to-peak of
 /// the two liquid–liquid interfaces at both walls over [t0, duration] with the OpenFOAM
 /// reference at 0.01 m: each within `tol` (relative).
