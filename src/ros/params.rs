@@ -318,6 +318,7 @@ fn config_docs() -> BTreeMap<String, String> {
         include_str!("../config/probes.rs"),
         include_str!("../config/run.rs"),
         include_str!("../config/record.rs"),
+        include_str!("../config/linear.rs"),
     ]
     .join("\n");
     let prefixes: BTreeMap<&str, Vec<&str>> = [
@@ -331,6 +332,7 @@ fn config_docs() -> BTreeMap<String, String> {
         ("ProbesConfig", vec!["probes"]),
         ("RunConfig", vec!["run"]),
         ("RecordConfig", vec!["record"]),
+        ("LinearConfig", vec!["linear"]),
     ]
     .into_iter()
     .collect();

@@ -1,7 +1,11 @@
-//! Offline runs: advance a case, sample probes and loads at the output rate, write
-//! `probes.csv`, `loads.csv`, `summary.json` and `elevations.png`.
+//! Offline runs: advance a case, sample probes and loads at the output rate, run the linear
+//! modal model on the same motion, write `probes.csv`, `loads.csv`, `linear.csv`,
+//! `summary.json`, `elevations.png` and `loads.png` ([`plots`]).
+
+pub mod plots;
 
 use crate::case::Case;
+use crate::modes::forced::Drive;
 use crate::mps::StageTimes;
 use crate::probe::{self, LoadMeter};
 use std::io::Write;
@@ -30,6 +34,12 @@ pub struct Series {
     pub clamped: usize,
     /// Simulation time at which the solver diverged (the run stopped there), if it did.
     pub diverged_at: Option<f64>,
+    /// The linear modal model at the sample times `t` (`modes::forced`, the `linear:` section):
+    /// the elevation columns in the order of `columns`, then fx, fz, my (N, N, N·m, times the
+    /// breadth). Empty when `linear.enabled` is false.
+    pub linear: Vec<Vec<f64>>,
+    /// World pose of the tank origin at the sample times: x, z (m) and θ (rad).
+    pub motion: Vec<[f64; 3]>,
 }
 
 /// Runs `case` for `duration` simulated seconds. `on_output(t)` is called after each sample
@@ -52,8 +62,32 @@ pub fn simulate(case: &mut Case, duration: f64, mut on_output: impl FnMut(f64, &
     let t_end = case.solver.t + duration;
     let mut next_out = case.solver.t;
     let start = std::time::Instant::now();
-    let sample = |case: &Case, s: &mut Series| {
+    let g = cfg.motion.gravity;
+    let model = if cfg.linear.enabled {
+        crate::modes::forced::ModalModel::new(&crate::case::modal_spec(&cfg)).ok()
+    } else {
+        None
+    };
+    let mut modal = model.as_ref().map(|m| (m.rest_state(), case.solver.t));
+    if let Some(m) = &model {
+        s.linear = vec![vec![]; m.c.len()];
+    }
+    let sample = |case: &Case, s: &mut Series, modal: &mut Option<(crate::modes::forced::ModalState, f64)>| {
         s.t.push(case.solver.t);
+        let pose = case.motion.pose(case.solver.t);
+        s.motion.push([pose.x, pose.z, pose.theta]);
+        if let (Some(m), Some((st, t_last))) = (&model, modal.as_mut()) {
+            // two first-order-hold substeps per output interval
+            let drive = |t: f64| Drive::from_kinematics(&case.motion.kinematics(t), g);
+            let (ta, tb) = (*t_last, case.solver.t);
+            let tm = 0.5 * (ta + tb);
+            m.advance(st, tm - ta, &drive(ta), &drive(tm));
+            m.advance(st, tb - tm, &drive(tm), &drive(tb));
+            *t_last = tb;
+            for (k, y) in m.outputs(st, &drive(tb)).into_iter().enumerate() {
+                s.linear[k].push(y);
+            }
+        }
         let mut k = 0;
         for &xp in &cfg.probes.x {
             for e in probe::elevations(&case.solver, xp) {
@@ -62,7 +96,7 @@ pub fn simulate(case: &mut Case, duration: f64, mut on_output: impl FnMut(f64, &
             }
         }
     };
-    sample(case, &mut s);
+    sample(case, &mut s, &mut modal);
     next_out += out_dt;
     while case.solver.t < t_end - 1e-12 {
         // land exactly on output times so series are evenly sampled
@@ -80,7 +114,7 @@ pub fn simulate(case: &mut Case, duration: f64, mut on_output: impl FnMut(f64, &
         }
         if case.solver.t >= next_out - 1e-9 {
             let t_probe = std::time::Instant::now();
-            sample(case, &mut s);
+            sample(case, &mut s, &mut modal);
             if let Some(l) = meter.take(&case.solver) {
                 s.loads
                     .push([case.solver.t, l[0] * breadth, l[1] * breadth, l[2] * breadth]);
@@ -218,13 +252,39 @@ pub fn write_outputs(dir: &Path, s: &Series, case: &Case) -> std::io::Result<()>
         "dx_m": case.cfg.solver.dx,
     });
     std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
-    plot(&dir.join("elevations.png"), s).map_err(|e| std::io::Error::other(e.to_string()))?;
+    if !s.linear.is_empty() {
+        let mut f = std::io::BufWriter::new(std::fs::File::create(dir.join("linear.csv"))?);
+        writeln!(f, "t,{},fx,fz,my", s.names.join(","))?;
+        for (k, t) in s.t.iter().enumerate() {
+            write!(f, "{t:.6}")?;
+            for c in &s.linear {
+                write!(f, ",{:.6}", c[k])?;
+            }
+            writeln!(f)?;
+        }
+        f.flush()?;
+    }
+    let io = |e: Box<dyn std::error::Error>| std::io::Error::other(e.to_string());
+    plots::elevations(&dir.join("elevations.png"), s, &case.interface_names, &case.rest_levels).map_err(io)?;
+    // the rest loads: no force along x, minus the weight along z, the weight's moment about the origin
+    let cfg = &case.cfg;
+    let mass: f64 = (0..cfg.layers.density.len())
+        .map(|i| cfg.layers.density[i] * cfg.layers.thickness[i] * cfg.tank.length)
+        .sum::<f64>()
+        * cfg.tank.breadth;
+    let g = cfg.motion.gravity;
+    plots::loads(
+        &dir.join("loads.png"),
+        s,
+        [0.0, -mass * g, mass * g * cfg.tank.length / 2.0],
+    )
+    .map_err(io)?;
     Ok(())
 }
 
 /// Registers a system sans font for plot labels (DejaVu on Debian); the plot is drawn
 /// without text if none is found.
-fn font_available() -> bool {
+pub(crate) fn font_available() -> bool {
     static ONCE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
     *ONCE.get_or_init(|| {
         for p in [
@@ -241,61 +301,4 @@ fn font_available() -> bool {
         }
         false
     })
-}
-
-fn plot(path: &Path, s: &Series) -> Result<(), Box<dyn std::error::Error>> {
-    use plotters::prelude::*;
-    let text = font_available();
-    let root = BitMapBackend::new(path, (1000, 600)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let (t0, t1) = (
-        s.t.first().copied().unwrap_or(0.0),
-        s.t.last().copied().unwrap_or(1.0).max(1e-6),
-    );
-    let (mut lo, mut hi) = (f64::MAX, f64::MIN);
-    for c in &s.columns {
-        for v in c.iter().filter(|v| v.is_finite()) {
-            lo = lo.min(*v);
-            hi = hi.max(*v);
-        }
-    }
-    if lo > hi {
-        (lo, hi) = (0.0, 1.0);
-    }
-    let pad = 0.05 * (hi - lo).max(1e-3);
-    let mut b = ChartBuilder::on(&root);
-    b.margin(15)
-        .x_label_area_size(if text { 40 } else { 5 })
-        .y_label_area_size(if text { 60 } else { 5 });
-    if text {
-        b.caption("interface elevations (m above tank bottom)", ("sans-serif", 20));
-    }
-    let mut chart = b.build_cartesian_2d(t0..t1, (lo - pad)..(hi + pad))?;
-    if text {
-        chart.configure_mesh().x_desc("t (s)").y_desc("z (m)").draw()?;
-    }
-    for (k, c) in s.columns.iter().enumerate() {
-        let color = Palette99::pick(k).to_rgba();
-        let pts: Vec<(f64, f64)> =
-            s.t.iter()
-                .zip(c)
-                .filter(|(_, v)| v.is_finite())
-                .map(|(a, b)| (*a, *b))
-                .collect();
-        let series = chart.draw_series(LineSeries::new(pts, color.stroke_width(2)))?;
-        if text {
-            series
-                .label(s.names[k].clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
-        }
-    }
-    if text {
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()?;
-    }
-    root.present()?;
-    Ok(())
 }
