@@ -59,9 +59,16 @@ enum Cmd {
         /// Folder holding molin_roll.yaml and peer_sway.yaml.
         #[arg(long, default_value = "config")]
         configs: PathBuf,
-        /// Simulated seconds per case at dx = 0.02 m (halved at each finer dx).
+        /// Simulated seconds timed per case at dx = 0.02 m (halved at each finer dx).
         #[arg(long, default_value_t = 2.0)]
         duration: f64,
+        /// Simulated seconds run before the timing starts, so a developed flow is timed and not
+        /// the quiet start (issue 15).
+        #[arg(long, default_value_t = 5.0)]
+        spin_up: f64,
+        /// Cases as `name:dx` (comma-separated); default all five.
+        #[arg(long, value_delimiter = ',')]
+        cases: Vec<String>,
     },
 }
 
@@ -224,18 +231,43 @@ fn main() -> ExitCode {
             );
             ExitCode::SUCCESS
         }
-        Cmd::Bench { configs, duration } => {
-            println!("| case | dx (m) | particles | mean dt (s) | steps/s | real-time factor | CPU-s per sim-s | mean PPE iters | ns per particle-step |");
-            println!("|---|---|---|---|---|---|---|---|---|");
-            // the stage split of each case, printed after the main table
-            let mut splits = Vec::new();
-            for (name, dx) in [
+        Cmd::Bench {
+            configs,
+            duration,
+            spin_up,
+            cases,
+        } => {
+            let all = [
                 ("molin_roll", 0.02),
                 ("molin_roll", 0.01),
                 ("molin_roll", 0.005),
                 ("peer_sway", 0.02),
                 ("peer_sway", 0.01),
-            ] {
+            ];
+            let mut chosen: Vec<(String, f64)> = vec![];
+            for c in &cases {
+                match c.split_once(':').map(|(n, d)| (n, d.parse::<f64>())) {
+                    Some((n, Ok(d))) if d > 0.0 => chosen.push((n.to_string(), d)),
+                    _ => {
+                        eprintln!("error: --cases entry `{c}`: expected name:dx, e.g. molin_roll:0.02");
+                        return ExitCode::from(2);
+                    }
+                }
+            }
+            if chosen.is_empty() {
+                chosen = all.iter().map(|(n, d)| (n.to_string(), *d)).collect();
+            }
+            if !(spin_up >= 0.0 && spin_up.is_finite()) {
+                eprintln!("error: --spin-up = {spin_up}: expected a non-negative number of seconds");
+                return ExitCode::from(2);
+            }
+            println!("Timed over {duration} s × dx/0.02 of simulated time after a {spin_up} s spin-up (not timed).");
+            println!();
+            println!("| case | dx (m) | particles | mean dt (s) | steps/s | real-time factor | CPU-s per sim-s | mean PPE iters | ns per particle-step |");
+            println!("|---|---|---|---|---|---|---|---|---|");
+            // the stage split of each case, printed after the main table
+            let mut splits = Vec::new();
+            for (name, dx) in chosen {
                 let path = configs.join(format!("{name}.yaml"));
                 let cfg = match load(&path, None).and_then(|mut c| {
                     // keep the configured Courant-like ratio dt/dx at every resolution
@@ -257,6 +289,11 @@ fn main() -> ExitCode {
                     }
                 };
                 let dur = duration * dx / 0.02;
+                let spun = slosh::run::simulate(&mut case, spin_up, |_, _| {});
+                if let Some(t) = spun.diverged_at {
+                    eprintln!("warning: {name} at dx = {dx} diverged during the spin-up at t = {t:.2} s; skipped");
+                    continue;
+                }
                 let n = case.solver.particles.len();
                 let cpu0 = cpu_seconds();
                 let s = slosh::run::simulate(&mut case, dur, |_, _| {});
