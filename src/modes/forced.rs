@@ -220,10 +220,18 @@ impl ModalModel {
         if ![0, 1, nl, nl * kk].contains(&spec.damping.len()) {
             return Err(bad("damping (count: 0, 1, N or N*K)", spec.damping.len() as f64));
         }
-        if let Some(&z) = spec.damping.iter().find(|z| !(z.is_finite() && (0.0..1.0).contains(*z))) {
+        if let Some(&z) = spec
+            .damping
+            .iter()
+            .find(|z| !(z.is_finite() && (0.0..1.0).contains(*z)))
+        {
             return Err(bad("damping ratio (in [0, 1))", z));
         }
-        if let Some(&x) = spec.probes.iter().find(|x| !(x.is_finite() && (0.0..=spec.length).contains(*x))) {
+        if let Some(&x) = spec
+            .probes
+            .iter()
+            .find(|x| !(x.is_finite() && (0.0..=spec.length).contains(*x)))
+        {
             return Err(bad("probe x (in [0, L])", x));
         }
         let (l, g) = (spec.length, spec.gravity);
@@ -339,11 +347,7 @@ impl ModalModel {
         y_rest[my] = x1 * g * bb;
         d[fx] = [mass * bb, 0.0, -z1 * bb];
         d[fz] = [0.0, mass * bb, x1 * bb];
-        d[my] = [
-            (z1 + my_static[0]) * bb,
-            -x1 * bb,
-            (-i_psi + my_static[2]) * bb,
-        ];
+        d[my] = [(z1 + my_static[0]) * bb, -x1 * bb, (-i_psi + my_static[2]) * bb];
         for (mi, (m, &(w, v))) in modes.iter().zip(&weights).enumerate() {
             // q̈ = −ω² q − 2ζω q̇ + force·d
             let (w2, c1) = (m.omega * m.omega, 2.0 * m.zeta * m.omega);
@@ -383,7 +387,7 @@ impl ModalModel {
     /// for such a drive (first-order hold; a damped oscillator's free response plus the
     /// particular solution of a ramp).
     pub fn advance(&self, st: &mut ModalState, h: f64, d0: &Drive, d1: &Drive) {
-        if !(h > 0.0) {
+        if h.is_nan() || h <= 0.0 {
             return;
         }
         let (a0, a1) = (d0.as_array(), d1.as_array());
@@ -426,7 +430,10 @@ impl ModalModel {
             .map(|m| {
                 let f: f64 = (0..3).map(|q| m.force[q] * a[q]).sum();
                 // q = f / (ω² − Ω² + 2iζωΩ), q̇ = iΩ q
-                let (re, im) = (m.omega * m.omega - big_omega * big_omega, 2.0 * m.zeta * m.omega * big_omega);
+                let (re, im) = (
+                    m.omega * m.omega - big_omega * big_omega,
+                    2.0 * m.zeta * m.omega * big_omega,
+                );
                 let den = re * re + im * im;
                 let q = (f * re / den, -f * im / den);
                 (q, (-big_omega * q.1, big_omega * q.0))

@@ -65,23 +65,50 @@ fn one_layer_sway_and_roll_match_faltinsen() {
     let w1 = m.modes[0].omega;
     for big_omega in [0.6 * w1, 1.4 * w1, 3.0] {
         // sway: unit acceleration amplitude, e_x = −ẍ
-        let ours = m.frequency_response(big_omega, &Drive { ex: -1.0, ez: 0.0, alpha: 0.0 })[0];
+        let ours = m.frequency_response(
+            big_omega,
+            &Drive {
+                ex: -1.0,
+                ez: 0.0,
+                alpha: 0.0,
+            },
+        )[0];
         let theirs = faltinsen_wall(l, h, g, big_omega, 1.0, 0.0);
         assert!(ours.1.abs() < 1e-12 * ours.0.abs(), "undamped: real response");
-        assert!((ours.0 / theirs - 1.0).abs() < 1e-6, "sway Ω = {big_omega}: {} vs {theirs}", ours.0);
+        assert!(
+            (ours.0 / theirs - 1.0).abs() < 1e-6,
+            "sway Ω = {big_omega}: {} vs {theirs}",
+            ours.0
+        );
         // roll about the free surface's centre (L/2, h): the corner accelerates by
         // a_O = (−θ̈ h, θ̈ L/2), so e_x = gθ + θ̈h (e_z does not reach the waves)
         let theta = 0.01;
         let tdd = -big_omega * big_omega * theta;
-        let d = Drive { ex: g * theta + tdd * h, ez: -tdd * l / 2.0, alpha: tdd };
+        let d = Drive {
+            ex: g * theta + tdd * h,
+            ez: -tdd * l / 2.0,
+            alpha: tdd,
+        };
         let ours = m.frequency_response(big_omega, &d)[0];
         let theirs = faltinsen_wall(l, h, g, big_omega, 0.0, theta);
-        assert!((ours.0 / theirs - 1.0).abs() < 1e-6, "roll Ω = {big_omega}: {} vs {theirs}", ours.0);
+        assert!(
+            (ours.0 / theirs - 1.0).abs() < 1e-6,
+            "roll Ω = {big_omega}: {} vs {theirs}",
+            ours.0
+        );
     }
     // the default K = 4 with the static feedthrough, off resonance: quoted in the README
     let m4 = ModalModel::new(&spec(vec![layer(1000.0, h, 0.0)], l, 4, vec![0.0], vec![0.0])).unwrap();
     let big_omega = 0.6 * w1;
-    let e4 = m4.frequency_response(big_omega, &Drive { ex: -1.0, ez: 0.0, alpha: 0.0 })[0].0;
+    let e4 = m4.frequency_response(
+        big_omega,
+        &Drive {
+            ex: -1.0,
+            ez: 0.0,
+            alpha: 0.0,
+        },
+    )[0]
+    .0;
     let rel = e4 / faltinsen_wall(l, h, g, big_omega, 1.0, 0.0) - 1.0;
     println!("K = 4, sway at 0.6 ω₁: wall elevation {rel:+.2e} relative");
     assert!(rel.abs() < 1e-3, "{rel}");
@@ -91,14 +118,28 @@ fn one_layer_sway_and_roll_match_faltinsen() {
 fn three_layer_response_peaks_at_the_natural_frequencies() {
     let m = ModalModel::new(&spec(molin(), 1.08, 4, vec![1e-8], vec![0.0, 0.3])).unwrap();
     for drive in [
-        Drive { ex: 1.0, ez: 0.0, alpha: 0.0 },
-        Drive { ex: 0.0, ez: 0.0, alpha: 1.0 },
+        Drive {
+            ex: 1.0,
+            ez: 0.0,
+            alpha: 0.0,
+        },
+        Drive {
+            ex: 0.0,
+            ez: 0.0,
+            alpha: 1.0,
+        },
     ] {
         for mode in &m.modes {
             let natural = natural_modes(&molin(), 1.08, 9.81, mode.n).unwrap();
             let w = natural[mode.branch].omega;
             // the interface this mode moves most, at the wall
-            let i = (0..3).fold(0, |b, i| if mode.shape[i].abs() > mode.shape[b].abs() { i } else { b });
+            let i = (0..3).fold(0, |b, i| {
+                if mode.shape[i].abs() > mode.shape[b].abs() {
+                    i
+                } else {
+                    b
+                }
+            });
             let mag = |x: f64| abs(m.frequency_response(x, &drive)[i]);
             // golden section for the maximum in w (1 ± 1e-4)
             let (mut a, mut b) = (w * (1.0 - 1e-4), w * (1.0 + 1e-4));
@@ -112,10 +153,23 @@ fn three_layer_response_peaks_at_the_natural_frequencies() {
                 }
             }
             let peak = 0.5 * (a + b);
-            assert!((peak / w - 1.0).abs() < 1e-9, "n {} {}: peak {peak} vs {w}", mode.n, mode.label);
+            assert!(
+                (peak / w - 1.0).abs() < 1e-9,
+                "n {} {}: peak {peak} vs {w}",
+                mode.n,
+                mode.label
+            );
             // the peak stands far above the response 1 % beside it (weakest: n = 5 anti-phase, 6e3
             // times under roll at ζ = 1e-8): the mode is driven and seen
-            assert!(mag(peak) > 1e3 * mag(w * 1.01), "n {} {}: {:e} vs {:e} force {:?}", mode.n, mode.label, mag(peak), mag(w * 1.01), mode.force);
+            assert!(
+                mag(peak) > 1e3 * mag(w * 1.01),
+                "n {} {}: {:e} vs {:e} force {:?}",
+                mode.n,
+                mode.label,
+                mag(peak),
+                mag(w * 1.01),
+                mode.force
+            );
         }
     }
 }
@@ -128,7 +182,14 @@ fn modal_sum_equals_a_direct_solve() {
     let layers = molin();
     let m = ModalModel::new(&spec(layers.clone(), l, 3, vec![0.0], vec![xp])).unwrap();
     let (z, drho) = stack(&layers);
-    let (big_omega, d) = (1.3, Drive { ex: 0.3, ez: 0.0, alpha: -0.7 });
+    let (big_omega, d) = (
+        1.3,
+        Drive {
+            ex: 0.3,
+            ez: 0.0,
+            alpha: -0.7,
+        },
+    );
     let ours = m.frequency_response(big_omega, &d);
     let mut direct = [0.0; 3];
     let mut n = 1;
@@ -139,7 +200,11 @@ fn modal_sum_equals_a_direct_solve() {
         let f: Vec<f64> = (0..3).map(|i| b_n(n, l) * (drho[i] * d.ex - gv[i] * d.alpha)).collect();
         let beta = if n <= 5 {
             let a: Vec<Vec<f64>> = (0..3)
-                .map(|i| (0..3).map(|j| (if i == j { kd[i] } else { 0.0 }) - big_omega * big_omega * mm[i][j] / k).collect())
+                .map(|i| {
+                    (0..3)
+                        .map(|j| (if i == j { kd[i] } else { 0.0 }) - big_omega * big_omega * mm[i][j] / k)
+                        .collect()
+                })
                 .collect();
             solve3(&a, &f)
         } else {
@@ -151,7 +216,12 @@ fn modal_sum_equals_a_direct_solve() {
         n += 2;
     }
     for i in 0..3 {
-        assert!((ours[i].0 - direct[i]).abs() < 1e-9 * direct[i].abs(), "interface {i}: {:?} vs {}", ours[i], direct[i]);
+        assert!(
+            (ours[i].0 - direct[i]).abs() < 1e-9 * direct[i].abs(),
+            "interface {i}: {:?} vs {}",
+            ours[i],
+            direct[i]
+        );
     }
 }
 
@@ -160,7 +230,11 @@ fn solve3(a: &[Vec<f64>], f: &[f64]) -> Vec<f64> {
         m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
             + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
     };
-    let am = [[a[0][0], a[0][1], a[0][2]], [a[1][0], a[1][1], a[1][2]], [a[2][0], a[2][1], a[2][2]]];
+    let am = [
+        [a[0][0], a[0][1], a[0][2]],
+        [a[1][0], a[1][1], a[1][2]],
+        [a[2][0], a[2][1], a[2][2]],
+    ];
     let d0 = det(am);
     (0..3)
         .map(|c| {
@@ -178,17 +252,31 @@ fn solve3(a: &[Vec<f64>], f: &[f64]) -> Vec<f64> {
 #[test]
 fn static_tilt_is_exact() {
     let (l, g) = (1.08, 9.81);
-    let layers: Vec<LayerSpec> = molin().into_iter().map(|s| layer(s.density, s.thickness, 0.0)).collect();
+    let layers: Vec<LayerSpec> = molin()
+        .into_iter()
+        .map(|s| layer(s.density, s.thickness, 0.0))
+        .collect();
     let xs = vec![0.0, 0.02, 0.4, 1.08];
     let mut sp = spec(layers.clone(), l, 4, vec![0.0], xs.clone());
     sp.breadth = 2.0;
     let m = ModalModel::new(&sp).unwrap();
     let ex = 0.17;
-    let y = m.frequency_response(0.0, &Drive { ex, ez: 0.0, alpha: 0.0 });
+    let y = m.frequency_response(
+        0.0,
+        &Drive {
+            ex,
+            ez: 0.0,
+            alpha: 0.0,
+        },
+    );
     for (p, x) in xs.iter().enumerate() {
         for i in 0..3 {
             let want = ex / g * (x - l / 2.0);
-            assert!((y[p * 3 + i].0 - want).abs() < 1e-10, "x {x} interface {i}: {} vs {want}", y[p * 3 + i].0);
+            assert!(
+                (y[p * 3 + i].0 - want).abs() < 1e-10,
+                "x {x} interface {i}: {} vs {want}",
+                y[p * 3 + i].0
+            );
         }
     }
     let (_, drho) = stack(&layers);
@@ -201,7 +289,9 @@ fn static_tilt_is_exact() {
     assert!(y[nf + 1].0.abs() < 1e-12, "fz {}", y[nf + 1].0);
     let my = 2.0 * (z1 * ex + g * dx1);
     assert!((y[nf + 2].0 - my).abs() < 1e-7 * my.abs(), "my {} vs {my}", y[nf + 2].0);
-    assert!((m.y_rest[nf + 1] + 2.0 * mass * g).abs() < 1e-9 && (m.y_rest[nf + 2] - 2.0 * mass * g * l / 2.0).abs() < 1e-9);
+    assert!(
+        (m.y_rest[nf + 1] + 2.0 * mass * g).abs() < 1e-9 && (m.y_rest[nf + 2] - 2.0 * mass * g * l / 2.0).abs() < 1e-9
+    );
 }
 
 fn molin_z1(layers: &[LayerSpec], l: f64) -> f64 {
@@ -227,7 +317,10 @@ fn static_tilt_with_tension_matches_its_series() {
                 series += b_n(n, l) * (k * x).cos() / (1.0 + (k / kc).powi(2));
                 n += 2;
             }
-            assert!((closed - series).abs() < 1e-6 * l, "Δρ {drho} σ {sigma} x {x}: {closed} vs {series}");
+            assert!(
+                (closed - series).abs() < 1e-6 * l,
+                "Δρ {drho} σ {sigma} x {x}: {closed} vs {series}"
+            );
         }
     }
 }
@@ -249,7 +342,11 @@ fn effective_inertia_of_a_square_is_lambs() {
 fn time_stepping_matches_the_frequency_response() {
     let m = ModalModel::new(&spec(molin(), 1.08, 2, vec![0.05], vec![0.02])).unwrap();
     let (big_omega, h) = (2.4, 0.01);
-    let amp = Drive { ex: 0.05, ez: 0.0, alpha: -0.2 };
+    let amp = Drive {
+        ex: 0.05,
+        ez: 0.0,
+        alpha: -0.2,
+    };
     let drive = |t: f64| Drive {
         ex: amp.ex * (big_omega * t).cos(),
         ez: 0.0,
@@ -273,7 +370,18 @@ fn time_stepping_matches_the_frequency_response() {
     }
     // first-order hold of a cosine sampled at ΩΔt = 0.024: interpolation error ~ (ΩΔt)²/8
     assert!(worst < 1e-4, "{worst}");
-    let (d0, d1) = (Drive { ex: 0.1, ez: 0.0, alpha: 0.3 }, Drive { ex: -0.2, ez: 0.0, alpha: 0.1 });
+    let (d0, d1) = (
+        Drive {
+            ex: 0.1,
+            ez: 0.0,
+            alpha: 0.3,
+        },
+        Drive {
+            ex: -0.2,
+            ez: 0.0,
+            alpha: 0.1,
+        },
+    );
     let (mut a, mut b) = (m.rest_state(), m.rest_state());
     a.q[0] = 0.01;
     b.q[0] = 0.01;
@@ -287,7 +395,10 @@ fn time_stepping_matches_the_frequency_response() {
         m.advance(&mut b, 0.001, &lerp(j as f64 / 500.0), &lerp((j + 1) as f64 / 500.0));
     }
     for i in 0..a.q.len() {
-        assert!((a.q[i] - b.q[i]).abs() < 1e-12 && (a.qd[i] - b.qd[i]).abs() < 1e-11, "{a:?} {b:?}");
+        assert!(
+            (a.q[i] - b.q[i]).abs() < 1e-12 && (a.qd[i] - b.qd[i]).abs() < 1e-11,
+            "{a:?} {b:?}"
+        );
     }
 }
 
@@ -307,5 +418,9 @@ fn bad_specs_are_errors() {
     assert!(with(|s| s.breadth = 0.0).contains("breadth"));
     // the laminar default: small, positive, per mode
     let m = ModalModel::new(&ok).unwrap();
-    assert!(m.modes.iter().all(|md| md.zeta > 1e-5 && md.zeta < 1e-2), "{:?}", m.modes.iter().map(|x| x.zeta).collect::<Vec<_>>());
+    assert!(
+        m.modes.iter().all(|md| md.zeta > 1e-5 && md.zeta < 1e-2),
+        "{:?}",
+        m.modes.iter().map(|x| x.zeta).collect::<Vec<_>>()
+    );
 }

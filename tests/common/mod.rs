@@ -142,7 +142,10 @@ pub fn half_peak_to_peak(t: &[f64], y: &[f64], t0: f64, t1: f64) -> f64 {
 }
 
 /// The laminar damping estimates live in the library (the modal model's default damping).
-pub use slosh::modes::damping::{laminar_zeta as laminar_zeta_layers, laminar_zeta_free_surface, ViscousLayer as Layer};
+#[allow(unused_imports)] // not every test crate uses them
+pub use slosh::modes::damping::{
+    laminar_zeta as laminar_zeta_layers, laminar_zeta_free_surface, ViscousLayer as Layer,
+};
 
 /// One layer of depth `h` in a tank of length `l` under sway `amp · sin(omega t)`, for
 /// [`SwayTank::elevation`]; `sigma_rho` is σ/ρ (m³/s²).
