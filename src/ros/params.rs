@@ -179,6 +179,9 @@ pub fn is_live(name: &str) -> bool {
             | "input.timeout"
             | "output.cloud_rate"
             | "output.max_particle_speed"
+            | "linear.enabled"
+            | "linear.modes"
+            | "linear.damping"
     )
 }
 
@@ -318,6 +321,7 @@ fn config_docs() -> BTreeMap<String, String> {
         include_str!("../config/probes.rs"),
         include_str!("../config/run.rs"),
         include_str!("../config/record.rs"),
+        include_str!("../config/linear.rs"),
     ]
     .join("\n");
     let prefixes: BTreeMap<&str, Vec<&str>> = [
@@ -331,6 +335,7 @@ fn config_docs() -> BTreeMap<String, String> {
         ("ProbesConfig", vec!["probes"]),
         ("RunConfig", vec!["run"]),
         ("RecordConfig", vec!["record"]),
+        ("LinearConfig", vec!["linear"]),
     ]
     .into_iter()
     .collect();
@@ -406,7 +411,8 @@ impl ParamSet {
         let mut decls = BTreeMap::new();
         for (k, v) in &values {
             let ty = ptype_of(v).unwrap_or(match k.as_str() {
-                "mount.xyz" | "mount.rpy" => PType::DoubleArray,
+                // empty by default: the type is not in the value
+                "mount.xyz" | "mount.rpy" | "linear.damping" => PType::DoubleArray,
                 _ => PType::StringArray,
             });
             let description = if is_node_key(k) {
