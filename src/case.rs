@@ -28,6 +28,16 @@ pub fn layer_specs(cfg: &Config) -> Vec<LayerSpec> {
         .collect()
 }
 
+/// Interface names, free surface first: "free_surface", then "upper/lower" layer names.
+pub fn interface_names(cfg: &Config) -> Vec<String> {
+    let l = &cfg.layers;
+    let mut names = vec!["free_surface".to_string()];
+    for i in 1..l.names.len() {
+        names.push(format!("{}/{}", l.names[i - 1], l.names[i]));
+    }
+    names
+}
+
 /// The modal model's inputs from the configuration (the `linear:` section, the layers, the
 /// probes and the tank's breadth).
 pub fn modal_spec(cfg: &Config) -> modes::forced::ModalSpec {
@@ -69,10 +79,7 @@ impl Case {
             rest_levels.push(level);
             level -= l.thickness[i];
         }
-        let mut interface_names = vec!["free_surface".to_string()];
-        for i in 1..n {
-            interface_names.push(format!("{}/{}", l.names[i - 1], l.names[i]));
-        }
+        let interface_names = interface_names(cfg);
         // initial displacement: a linear mode shape, amplitude = largest interface excursion
         let len = cfg.tank.length;
         let mode = if cfg.initial.mode > 0 && cfg.initial.amplitude > 0.0 {

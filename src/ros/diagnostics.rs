@@ -77,13 +77,101 @@ pub(crate) struct Snapshot {
     pub out_dropped: u64,
     pub stamp: Time,
     pub tap: Option<TapStatus>,
+    /// `None`: the node runs without the linear thread (no status for it)
+    pub linear: Option<LinearReport>,
+}
+
+/// The linear model against the MPS, for `slosh_node: linear`.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct LinearReport {
+    /// `linear.enabled`
+    pub enabled: bool,
+    /// why the model does not run although enabled
+    pub error: Option<String>,
+    /// the probe whose elevations are compared (the first), `None` without probes
+    pub probe: Option<String>,
+    pub interfaces: Vec<String>,
+    /// rms of linear − MPS over the window: the probe's elevations (m), F_x, F_z (N), M_y
+    /// (N·m); NaN where nothing was compared
+    pub rms: Vec<f64>,
+    /// MPS outputs compared in the window
+    pub compared: usize,
+    /// s of MPS output stamps in the window
+    pub window_s: f64,
+    pub published_total: u64,
+    /// linear outputs dropped as not finite, this period and in all
+    pub nonfinite: u64,
+    pub nonfinite_total: u64,
+    /// MPS outputs that found no linear output to compare with
+    pub uncompared_total: u64,
+}
+
+impl LinearReport {
+    /// `slosh_node: linear`: keys `linear rms diff <interface> [mm]` (at the first probe) and
+    /// `linear rms diff fx [N]`, `fz [N]`, `my [N·m]`, then the window and the counts. WARN
+    /// after a dropped non-finite output or when the model could not be built.
+    fn status(self) -> DiagnosticStatus {
+        let kv = |k: String, v: String| KeyValue { key: k, value: v };
+        let nl = if self.probe.is_some() { self.interfaces.len() } else { 0 };
+        let mut values = vec![];
+        for (k, name) in self.interfaces.iter().take(nl).enumerate() {
+            let v = self.rms.get(k).copied().unwrap_or(f64::NAN);
+            values.push(kv(format!("linear rms diff {name} [mm]"), format!("{:.3}", 1e3 * v)));
+        }
+        for (k, (name, unit)) in [("fx", "N"), ("fz", "N"), ("my", "N·m")].iter().enumerate() {
+            let v = self.rms.get(nl + k).copied().unwrap_or(f64::NAN);
+            values.push(kv(format!("linear rms diff {name} [{unit}]"), format!("{v:.4}")));
+        }
+        values.extend([
+            kv("linear_rms_probe".into(), self.probe.clone().unwrap_or_default()),
+            kv("linear_rms_window_s".into(), format!("{}", self.window_s)),
+            kv("linear_rms_compared_outputs".into(), self.compared.to_string()),
+            kv("linear_published_total".into(), self.published_total.to_string()),
+            kv("linear_nonfinite_outputs".into(), self.nonfinite.to_string()),
+            kv(
+                "linear_nonfinite_outputs_total".into(),
+                self.nonfinite_total.to_string(),
+            ),
+            kv(
+                "linear_uncompared_outputs_total".into(),
+                self.uncompared_total.to_string(),
+            ),
+        ]);
+        let (level, message) = if !self.enabled {
+            (DiagnosticStatus::OK, "off (linear.enabled false)".to_string())
+        } else if let Some(e) = self.error {
+            (DiagnosticStatus::WARN, e)
+        } else if self.nonfinite > 0 {
+            (
+                DiagnosticStatus::WARN,
+                format!("{} non-finite linear output(s) not published", self.nonfinite),
+            )
+        } else if self.compared == 0 {
+            (DiagnosticStatus::OK, "running; no MPS output compared yet".to_string())
+        } else {
+            (
+                DiagnosticStatus::OK,
+                format!(
+                    "running; rms of linear - MPS over the last {} s of MPS outputs ({} compared)",
+                    self.window_s, self.compared
+                ),
+            )
+        };
+        DiagnosticStatus {
+            level,
+            name: "slosh_node: linear".into(),
+            message,
+            hardware_id: "slosh".into(),
+            values,
+        }
+    }
 }
 
 /// Lag beyond which the solver status says it cannot keep up, s.
 const BEHIND_S: f64 = 0.5;
 
-/// The `/diagnostics` message: `slosh_node: solver`, `slosh_node: input`, and
-/// `slosh_node: recording` when the tap reports.
+/// The `/diagnostics` message: `slosh_node: solver`, `slosh_node: input`, `slosh_node: linear`
+/// with the linear thread, and `slosh_node: recording` when the tap reports.
 pub(crate) fn array(w: &Window, s: Snapshot) -> DiagnosticArray {
     let sim_adv = if w.resets > 0 { f64::NAN } else { s.sim_now - w.sim0 };
     let rtf = sim_adv / s.wall;
@@ -178,6 +266,9 @@ pub(crate) fn array(w: &Window, s: Snapshot) -> DiagnosticArray {
         ],
     };
     let mut status = vec![solver, input];
+    if let Some(l) = s.linear {
+        status.push(l.status());
+    }
     if let Some(ts) = s.tap {
         status.push(DiagnosticStatus {
             level: if ts.warning.is_some() {
@@ -236,6 +327,7 @@ mod tests {
             out_dropped: 0,
             stamp: Time { sec: 5, nanosec: 6 },
             tap: None,
+            linear: None,
         }
     }
 
@@ -314,5 +406,57 @@ mod tests {
         );
         assert_eq!(d.status[1].message, "no input received yet");
         assert_eq!(value(&d, "slosh_node: input", "input_age_s"), Some("inf"));
+    }
+    #[test]
+    fn the_linear_status_names_each_interface_and_warns_on_non_finite_outputs() {
+        let lin = LinearReport {
+            enabled: true,
+            probe: Some("left".into()),
+            interfaces: vec!["free_surface".into(), "a/b".into()],
+            rms: vec![0.0012, f64::NAN, 1.5, 2.25, 0.125],
+            compared: 40,
+            window_s: 10.0,
+            published_total: 7,
+            ..Default::default()
+        };
+        let d = array(
+            &Window::default(),
+            Snapshot {
+                linear: Some(lin.clone()),
+                ..snapshot()
+            },
+        );
+        let st = "slosh_node: linear";
+        assert_eq!(d.status[2].name, st);
+        assert_eq!(d.status[2].level, DiagnosticStatus::OK);
+        assert_eq!(value(&d, st, "linear rms diff free_surface [mm]"), Some("1.200"));
+        assert_eq!(value(&d, st, "linear rms diff a/b [mm]"), Some("NaN"));
+        assert_eq!(value(&d, st, "linear rms diff fx [N]"), Some("1.5000"));
+        assert_eq!(value(&d, st, "linear rms diff fz [N]"), Some("2.2500"));
+        assert_eq!(value(&d, st, "linear rms diff my [N·m]"), Some("0.1250"));
+        assert_eq!(value(&d, st, "linear_rms_compared_outputs"), Some("40"));
+        assert_eq!(value(&d, st, "linear_published_total"), Some("7"));
+        let d = array(
+            &Window::default(),
+            Snapshot {
+                linear: Some(LinearReport {
+                    nonfinite: 2,
+                    nonfinite_total: 3,
+                    ..lin.clone()
+                }),
+                ..snapshot()
+            },
+        );
+        assert_eq!(d.status[2].level, DiagnosticStatus::WARN);
+        assert_eq!(d.status[2].message, "2 non-finite linear output(s) not published");
+        assert_eq!(value(&d, st, "linear_nonfinite_outputs_total"), Some("3"));
+        let d = array(
+            &Window::default(),
+            Snapshot {
+                linear: Some(LinearReport { enabled: false, ..lin }),
+                ..snapshot()
+            },
+        );
+        assert_eq!(d.status[2].message, "off (linear.enabled false)");
     }
 }

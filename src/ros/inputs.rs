@@ -6,13 +6,14 @@ use super::node::{topic, topics};
 use super::pairing::Pairing;
 use super::params::NodeParams;
 use super::qos::sensor_qos;
-use super::{tap_msg, wall_ns, Ring, Tap, TimeBase};
+use super::{tap_msg, wall_ns, Tap, TimeBase};
 use crate::motion::platform::Sample;
 use crate::msgs::*;
 use ros2_client::{Message, Node, Subscription};
 use tracing::{info, warn};
 
-/// What the I/O thread hands the solver thread.
+/// What the I/O thread hands the solver thread (and the same to the linear thread).
+#[derive(Clone, Copy, Debug)]
 pub(crate) enum In {
     Sample(Sample),
     Clock(f64),
@@ -186,19 +187,19 @@ impl Inputs {
         })
     }
 
-    /// One pass of the I/O loop over the subscriptions, pushing solver input into `ring`. IMU
-    /// and twist before poses (a pose pairs with the samples of its stamp), then odometry and
-    /// `/clock`. True if any message came.
-    pub(crate) fn poll(&mut self, tap: &dyn Tap, base: &TimeBase, ring: &Ring<In>) -> bool {
-        let mut busy = drain(&self.imu, tap, base, &mut |_, s| ring.push(In::Sample(s)));
+    /// One pass of the I/O loop over the subscriptions, handing `push` the solver input in
+    /// order: IMU and twist before poses (a pose pairs with the samples of its stamp), then
+    /// odometry and `/clock`. True if any message came.
+    pub(crate) fn poll(&mut self, tap: &dyn Tap, base: &TimeBase, push: &mut dyn FnMut(In)) -> bool {
+        let mut busy = drain(&self.imu, tap, base, &mut |_, s| push(In::Sample(s)));
         let mut twists = vec![];
         busy |= drain(&self.twist, tap, base, &mut |st, s| twists.push((st, s)));
         let mut poses = vec![];
         busy |= drain(&self.pose, tap, base, &mut |st, s| poses.push((st, s)));
-        self.pairing.feed(twists, poses, &mut |s| ring.push(In::Sample(s)));
-        self.pairing.tick(&mut |s| ring.push(In::Sample(s)));
-        busy |= drain(&self.odom, tap, base, &mut |_, s| ring.push(In::Sample(s)));
-        busy |= drain(&self.clock, tap, base, &mut |_, t| ring.push(In::Clock(t)));
+        self.pairing.feed(twists, poses, &mut |s| push(In::Sample(s)));
+        self.pairing.tick(&mut |s| push(In::Sample(s)));
+        busy |= drain(&self.odom, tap, base, &mut |_, s| push(In::Sample(s)));
+        busy |= drain(&self.clock, tap, base, &mut |_, t| push(In::Clock(t)));
         busy
     }
 }

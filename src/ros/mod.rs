@@ -3,14 +3,18 @@
 //!
 //! Threads: the ros2-client spinner (discovery) on its own executor thread; the I/O thread
 //! (subscriptions, parameter services, signals); the solver thread (rayon inside the step);
-//! the publisher thread. They talk through bounded drop-oldest queues ([`Ring`]) only, so a
+//! the publisher thread; the linear thread (the modal model, fed by the I/O thread). They talk through bounded drop-oldest queues ([`Ring`]) only, so a
 //! slow peer never blocks the solver. One file per thread's work: `node` (setup and wiring),
 //! `inputs`, `pairing` and `param_services` (I/O thread), `solver_loop` and `diagnostics`
-//! (solver thread), `outputs` (message building; the publisher thread), `qos`.
+//! (solver thread), `outputs` (message building; the publisher thread), `linear` (the linear
+//! modal model's thread) and `linear_history` (its outputs by stamp, for the comparison on the
+//! solver thread), `qos`.
 
 pub mod args;
 mod diagnostics;
 mod inputs;
+mod linear;
+mod linear_history;
 pub mod node;
 mod outputs;
 mod pairing;
@@ -89,6 +93,10 @@ impl TimeBase {
     /// Sets the base to `ns` unless it is set already.
     pub(crate) fn start_at(&self, ns: i64) {
         self.0.lock().unwrap_or_else(|e| e.into_inner()).get_or_insert(ns);
+    }
+    /// The base, `None` while unset.
+    pub(crate) fn get(&self) -> Option<i64> {
+        *self.0.lock().unwrap_or_else(|e| e.into_inner())
     }
     /// The base, 0 while unset.
     pub(crate) fn ns(&self) -> i64 {

@@ -4,6 +4,7 @@
 
 use super::args::RosArgs;
 use super::inputs::{In, Inputs};
+use super::linear::{LinearLoop, LinearPubs};
 use super::outputs::{self, Out, Pubs};
 use super::param_services::ParamServices;
 use super::params::{NodeParams, ParamSet};
@@ -53,6 +54,8 @@ pub mod topics {
     pub const CLOCK: &str = "/clock";
     pub const HEIGHTS: &str = "interface_heights";
     pub const LOADS: &str = "loads";
+    pub const LINEAR_HEIGHTS: &str = "linear/interface_heights";
+    pub const LINEAR_LOADS: &str = "linear/loads";
     pub const CLOUD: &str = "particles";
     pub const DIAGNOSTICS: &str = "/diagnostics";
     pub const TF_STATIC: &str = "/tf_static";
@@ -188,8 +191,11 @@ pub fn run(argv: Vec<String>, make_tap: TapFactory) -> Result<(), Exit> {
             .map_err(|e| config_error(format!("-p {k}: {e}")))?;
     }
     let (cfg, np) = params.resolve().map_err(config_error)?;
-    // build the case first: a bad configuration fails before any DDS traffic
+    // build the case and the linear model first: a bad configuration fails before any DDS
+    // traffic
     Case::new(&cfg).map_err(config_error)?;
+    let base = Arc::new(TimeBase::default());
+    let linear = LinearLoop::new(cfg.clone(), np.clone(), base.clone()).map_err(config_error)?;
     // the recorder opens its bag here: an unusable path fails before any DDS traffic too
     let tap = make_tap(&cfg, &np, &params.to_yaml(&node_name)).map_err(config_error)?;
     let (domain, localhost) = dds_environment()?;
@@ -220,6 +226,7 @@ pub fn run(argv: Vec<String>, make_tap: TapFactory) -> Result<(), Exit> {
     // no descriptions)
     let mut inputs = Inputs::subscribe(&mut node, &resolve, &np, &*tap)?;
     let pubs = Pubs::advertise(&mut node, &resolve, &*tap)?;
+    let linear_pubs = LinearPubs::advertise(&mut node, &resolve, &*tap)?;
     let tf_pub = outputs::publisher::<TFMessage>(&mut node, &resolve(topics::TF_STATIC), tf_static_qos(), &*tap)?;
     let services = ParamServices::new(&mut node, &fqn)?;
 
@@ -252,7 +259,9 @@ pub fn run(argv: Vec<String>, make_tap: TapFactory) -> Result<(), Exit> {
     let in_ring: Arc<Ring<In>> = Arc::new(Ring::new(2000));
     let out_ring: Arc<Ring<Out>> = Arc::new(Ring::new(64));
     let live: Arc<Live> = Arc::new(Mutex::new(None));
-    let base = Arc::new(TimeBase::default());
+    let lin_ring: Arc<Ring<In>> = Arc::new(Ring::new(2000));
+    let lin_live: Arc<Live> = Arc::new(Mutex::new(None));
+    let lin_shared = linear.shared();
     let input_topic = match np.input.source.as_str() {
         "odometry" => topics.resolve(topics::ODOM),
         "pose_twist" => topics.resolve(topics::POSE),
@@ -271,8 +280,17 @@ pub fn run(argv: Vec<String>, make_tap: TapFactory) -> Result<(), Exit> {
         std::thread::Builder::new()
             .name("solver".into())
             .spawn(move || {
-                SolverLoop::new(cfg, np, input_topic, base, tap).run(&stop, &in_ring, &out_ring, &live);
+                SolverLoop::new(cfg, np, input_topic, base, tap)
+                    .with_linear(lin_shared)
+                    .run(&stop, &in_ring, &out_ring, &live);
             })
+            .map_err(|e| e.to_string())?
+    };
+    let linear = {
+        let (stop, lin_ring, lin_live, tap) = (stop.clone(), lin_ring.clone(), lin_live.clone(), tap.clone());
+        std::thread::Builder::new()
+            .name("linear".into())
+            .spawn(move || linear.run(&stop, &lin_ring, &lin_live, linear_pubs, &*tap))
             .map_err(|e| e.to_string())?
     };
     let publisher = {
@@ -290,8 +308,12 @@ pub fn run(argv: Vec<String>, make_tap: TapFactory) -> Result<(), Exit> {
     }
     info!("{fqn} running");
     while !term.load(Ordering::Relaxed) {
-        let mut busy = inputs.poll(&*tap, &base, &in_ring);
-        busy |= services.poll(&mut params, &live);
+        // the linear thread takes the same input as the solver, at once
+        let mut busy = inputs.poll(&*tap, &base, &mut |m| {
+            in_ring.push(m);
+            lin_ring.push(m);
+        });
+        busy |= services.poll(&mut params, &[&live, &lin_live]);
         if !busy {
             std::thread::sleep(Duration::from_micros(500));
         }
@@ -301,8 +323,10 @@ pub fn run(argv: Vec<String>, make_tap: TapFactory) -> Result<(), Exit> {
     stop.store(true, Ordering::Relaxed);
     in_ring.wake();
     out_ring.wake();
+    lin_ring.wake();
     let _ = solver.join();
     let _ = publisher.join();
+    let _ = linear.join();
     // the recorder finalises here (SPEC §7)
     shutdown_hook(&*tap);
     info!("{fqn}: stopped in {:.0} ms", t_stop.elapsed().as_secs_f64() * 1e3);

@@ -161,6 +161,15 @@ pub(crate) fn publisher<M: Message + RosType>(
     ))
 }
 
+/// Taps and publishes one message (stamp = its header's).
+pub(crate) fn send<M: Message + RosType>(p: &(Publisher<M>, String), m: M, stamp: &Time, tap: &dyn Tap) {
+    tap_msg(tap, &p.1, &m, wall_ns(), stamp.to_nanos());
+    if p.0.publish(m).is_err() {
+        // a reliable reader that did not acknowledge in time: this sample is dropped
+        tracing::debug!("publish on {} timed out", p.1);
+    }
+}
+
 impl Pubs {
     /// Creates the publishers of heights, loads, particles and diagnostics, in that order
     /// (the order the recorder declares its channels), on the names `resolve` gives.
@@ -177,13 +186,6 @@ impl Pubs {
     /// The publisher thread: drains the output queue, taps and publishes each message, until
     /// `stop` is set (the batch in hand is still sent).
     pub(crate) fn run(self, stop: &AtomicBool, ring: &Ring<Out>, tap: &dyn Tap) {
-        fn send<M: Message + RosType>(p: &(Publisher<M>, String), m: M, stamp: &Time, tap: &dyn Tap) {
-            tap_msg(tap, &p.1, &m, wall_ns(), stamp.to_nanos());
-            if p.0.publish(m).is_err() {
-                // a reliable reader that did not acknowledge in time: this sample is dropped
-                tracing::debug!("publish on {} timed out", p.1);
-            }
-        }
         loop {
             let batch = ring.wait_drain(Duration::from_millis(50));
             for o in batch {

@@ -105,8 +105,9 @@ impl ParamServices {
         })
     }
 
-    /// Answers pending requests; true if there were any.
-    pub(crate) fn poll(&self, params: &mut ParamSet, live: &Mutex<Option<(Config, NodeParams)>>) -> bool {
+    /// Answers pending requests; true if there were any. An accepted change goes into every
+    /// slot of `live` (the solver's and the linear thread's).
+    pub(crate) fn poll(&self, params: &mut ParamSet, live: &[&Mutex<Option<(Config, NodeParams)>>]) -> bool {
         let mut busy = false;
         let reply = |r: Result<(), ros2_client::ros2::WriteError<()>>| {
             if let Err(e) = r {
@@ -190,7 +191,9 @@ impl ParamServices {
                     serde_yaml_ng::to_string(&params.values[k]).unwrap_or_default().trim()
                 );
             }
-            *live.lock().unwrap_or_else(|e| e.into_inner()) = Some((cfg, np));
+            for slot in live {
+                *slot.lock().unwrap_or_else(|e| e.into_inner()) = Some((cfg.clone(), np.clone()));
+            }
             Ok(())
         };
         while let Ok(Some((id, req))) = self.set.receive_request() {

@@ -2,8 +2,9 @@
 //! wall clock or `/clock`) into solver steps and outputs. It talks to the other threads only
 //! through its queues and the live-parameter slot, so it runs (and is tested) without DDS.
 
-use super::diagnostics::{self, Snapshot, Window};
+use super::diagnostics::{self, LinearReport, Snapshot, Window};
 use super::inputs::In;
+use super::linear_history::{Compare, LinearShared, WINDOW_S};
 use super::outputs::{self, Out};
 use super::params::NodeParams;
 use super::{wall_ns, Ring, Tap, TimeBase};
@@ -50,7 +51,7 @@ enum Drive {
     Prescribed(Box<dyn Motion>),
 }
 
-fn platform_config(cfg: &Config, np: &NodeParams) -> PlatformConfig {
+pub(crate) fn platform_config(cfg: &Config, np: &NodeParams) -> PlatformConfig {
     PlatformConfig {
         mount_xyz: np.mount_xyz(),
         mount_rpy: np.mount_rpy(),
@@ -89,6 +90,14 @@ pub(crate) struct SolverLoop {
     total_nonfinite: usize,
     input_topic: String,
     tap: Arc<dyn Tap>,
+    /// the linear model's outputs by stamp (None: the node runs without the linear thread)
+    linear: Option<Arc<LinearShared>>,
+    compare: Compare,
+    /// input time-line restarts (platform resets, `/clock` jumping back), counted as the
+    /// linear thread counts them
+    input_epoch: u64,
+    /// the linear thread's non-finite count at the last diagnostics
+    linear_nonfinite_seen: u64,
 }
 
 impl SolverLoop {
@@ -124,6 +133,10 @@ impl SolverLoop {
             total_nonfinite: 0,
             input_topic,
             tap,
+            linear: None,
+            compare: Compare::default(),
+            input_epoch: 0,
+            linear_nonfinite_seen: 0,
             cfg,
             np,
         };
@@ -135,6 +148,12 @@ impl SolverLoop {
             }
         }
         s
+    }
+
+    /// Compares each MPS output with the linear model's outputs in `shared`.
+    pub(crate) fn with_linear(mut self, shared: Arc<LinearShared>) -> Self {
+        self.linear = Some(shared);
+        self
     }
 
     fn start_case(&mut self, t_solver: f64, kin: Option<Kinematics>, keep_initial: bool) {
@@ -203,6 +222,7 @@ impl SolverLoop {
                         );
                         self.win.reason("/clock jumped back: solver reset to rest");
                         self.win.resets += 1;
+                        self.input_epoch += 1;
                         self.case = None;
                     }
                     self.clock = Some(c);
@@ -227,6 +247,7 @@ impl SolverLoop {
                             Event::Clamped(_) => self.win.clamped_inputs += 1,
                             Event::Reset(_) => {
                                 self.win.resets += 1;
+                                self.input_epoch += 1;
                                 reset = true
                             }
                         }
@@ -256,7 +277,8 @@ impl SolverLoop {
     }
 
     /// A live parameter change: the filter and bounds of the platform input, the output rate,
-    /// the probes and the node's output settings. Structural parameters never reach here.
+    /// the probes, `linear.*` (named in the diagnostics; the linear thread rebuilds its model)
+    /// and the node's output settings. Structural parameters never reach here.
     fn apply_live(&mut self, cfg: Config, np: NodeParams) {
         if let Drive::Platform(pm) = &mut self.drive {
             pm.set_filter(
@@ -272,6 +294,7 @@ impl SolverLoop {
         }
         self.cfg.run = cfg.run;
         self.cfg.probes = cfg.probes;
+        self.cfg.linear = cfg.linear;
         self.np = np;
     }
 
@@ -380,12 +403,20 @@ impl SolverLoop {
         let stamp = self.stamp(t_new);
         let frame = self.np.frames.tank.clone();
         let Some(case) = self.case.as_ref() else { return };
-        out.push(Out::Heights(outputs::heights(case, &self.cfg.probes, stamp, &frame)));
+        let heights = outputs::heights(case, &self.cfg.probes, stamp, &frame);
+        // what the linear model is compared with: the first probe, then the loads
+        let mut mps = heights.probes.first().map(|p| p.elevation.clone()).unwrap_or_default();
+        out.push(Out::Heights(heights));
         let breadth = case.cfg.tank.breadth;
-        if let Some(l) = self.meter.as_mut().and_then(|m| m.take(&case.solver)) {
-            self.emit_loads(l, breadth, t_new, stamp, out);
-        }
+        let loads = match self.meter.as_mut().and_then(|m| m.take(&case.solver)) {
+            Some(l) => self.emit_loads(l, breadth, t_new, stamp, out),
+            None => None,
+        };
         let t_abs = self.t0 + t_new;
+        if let Some(lin) = &self.linear {
+            mps.extend(loads.unwrap_or([f64::NAN; 3]));
+            self.compare.add(&lin.history, self.input_epoch, t_abs, mps);
+        }
         if let Drive::Platform(pm) = &mut self.drive {
             pm.prune_before(t_abs - 1.0);
         }
@@ -401,11 +432,16 @@ impl SolverLoop {
         }
     }
 
-    /// Publishes the loads of an output time, or counts them (`nonfinite_outputs`) when a
-    /// component is not finite; the first such drop of each diagnostics period is a WARN.
-    fn emit_loads(&mut self, l: [f64; 3], breadth: f64, t: f64, stamp: Time, out: &Ring<Out>) {
+    /// Publishes the loads of an output time (and returns them as published), or counts them
+    /// (`nonfinite_outputs`) when a component is not finite; the first such drop of each
+    /// diagnostics period is a WARN.
+    fn emit_loads(&mut self, l: [f64; 3], breadth: f64, t: f64, stamp: Time, out: &Ring<Out>) -> Option<[f64; 3]> {
         match outputs::loads(l, breadth, stamp, &self.np.frames.tank) {
-            Some(m) => out.push(Out::Loads(m)),
+            Some(m) => {
+                let (f, tq) = (m.wrench.force, m.wrench.torque);
+                out.push(Out::Loads(m));
+                Some([f.x, f.z, tq.y])
+            }
             None => {
                 if self.win.nonfinite_outputs == 0 {
                     warn!(
@@ -415,8 +451,32 @@ impl SolverLoop {
                 }
                 self.win.nonfinite_outputs += 1;
                 self.total_nonfinite += 1;
+                None
             }
         }
+    }
+
+    /// The linear model's part of the diagnostics: the rms differences of the window, counts.
+    fn linear_report(&mut self) -> Option<LinearReport> {
+        use std::sync::atomic::Ordering::Relaxed;
+        let lin = self.linear.as_ref()?;
+        let nonfinite_total = lin.nonfinite.load(Relaxed);
+        let nonfinite = nonfinite_total - self.linear_nonfinite_seen;
+        self.linear_nonfinite_seen = nonfinite_total;
+        let (rms, compared) = self.compare.rms();
+        Some(LinearReport {
+            enabled: self.cfg.linear.enabled,
+            error: lin.error.lock().unwrap_or_else(|e| e.into_inner()).clone(),
+            probe: self.cfg.probes.names.first().cloned(),
+            interfaces: crate::case::interface_names(&self.cfg),
+            rms,
+            compared,
+            window_s: WINDOW_S,
+            published_total: lin.published.load(Relaxed),
+            nonfinite,
+            nonfinite_total,
+            uncompared_total: self.compare.missed,
+        })
     }
 
     /// The diagnostics message of the period since the last one (which it closes).
@@ -471,6 +531,7 @@ impl SolverLoop {
             out_dropped,
             stamp,
             tap: self.tap.status(),
+            linear: self.linear_report(),
         };
         diagnostics::array(&w, snapshot)
     }

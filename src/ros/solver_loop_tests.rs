@@ -413,3 +413,56 @@ fn non_finite_loads_are_counted_and_not_published() {
     assert_eq!(value(&d, "slosh_node: solver", "nonfinite_outputs"), Some("0"));
     assert_eq!(value(&d, "slosh_node: solver", "nonfinite_outputs_total"), Some("2"));
 }
+
+#[test]
+fn mps_outputs_are_compared_with_the_linear_model_at_their_stamps() {
+    let (cfg, np) = config(&[]);
+    let mut lin = crate::ros::linear::LinearLoop::new(cfg.clone(), np.clone(), Arc::new(TimeBase::default())).unwrap();
+    let mut r = Rig::new(cfg, np);
+    r.sl.linear = Some(lin.shared());
+    let d = r.diag();
+    assert_eq!(d.status[2].name, "slosh_node: linear");
+    assert_eq!(d.status[2].message, "running; no MPS output compared yet");
+    // the same samples into both, the linear thread first (as in the node: it is not behind)
+    let mut published = vec![];
+    for k in 0..=50 {
+        let t = k as f64 * 0.01;
+        r.rest_sample(t);
+        let (tw, po) = (
+            Sample::Twist {
+                t,
+                v: [0.0; 3],
+                w: [0.0; 3],
+            },
+            Sample::Pose {
+                t,
+                p: [0.0; 3],
+                q: [0.0, 0.0, 0.0, 1.0],
+            },
+        );
+        lin.handle(vec![In::Sample(tw), In::Sample(po)], &mut published);
+    }
+    r.settle();
+    assert_eq!(r.heights.len(), 25);
+    let d = r.diag();
+    let v = |k: &str| -> f64 { value(&d, "slosh_node: linear", k).unwrap().parse().unwrap() };
+    assert_eq!(v("linear_rms_compared_outputs"), 25.0);
+    assert_eq!(v("linear_uncompared_outputs_total"), 0.0);
+    assert_eq!(v("linear_rms_window_s"), 10.0);
+    assert_eq!(value(&d, "slosh_node: linear", "linear_rms_probe"), Some("left"));
+    // at rest the linear model is the rest state exactly, so these are the MPS's own errors:
+    // within the tolerances of the hydrostatic checks above (0.3 dx, 0.5 % of weight and moment)
+    let eta = v("linear rms diff free_surface [mm]");
+    assert!(eta < 0.3 * 0.02 * 1e3, "{eta} mm");
+    assert!(v("linear rms diff fx [N]") < 0.005 * WEIGHT);
+    assert!(v("linear rms diff fz [N]") < 0.005 * WEIGHT);
+    assert!(v("linear rms diff my [N·m]") < 0.005 * MOMENT);
+    // the elevation difference is the mean of the MPS's (the model is at the rest level)
+    let mps: Vec<f64> = r.heights.iter().map(|m| m.probes[0].elevation[0] - 0.2).collect();
+    let want = (mps.iter().map(|e| e * e).sum::<f64>() / 25.0).sqrt() * 1e3;
+    assert!((eta - want).abs() < 1e-3, "{eta} vs {want} mm");
+    assert!(d.status[2]
+        .message
+        .starts_with("running; rms of linear - MPS over the last 10 s"));
+    assert_eq!(d.status[2].level, DiagnosticStatus::OK);
+}
