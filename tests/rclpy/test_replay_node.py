@@ -316,8 +316,11 @@ def test_iv_recording_decodes_and_holds_everything_received(harmonic_runs):
     assert {k: v for k, v in meta_counts.items() if v} == counts
     assert meta["message_count"] == sum(counts.values())
     for topic in ["/platform/pose", "/platform/twist", "/clock", "/interface_heights", "/loads",
-                  "/diagnostics", "/particles", "/tf_static"]:
+                  "/linear/interface_heights", "/linear/loads", "/diagnostics", "/particles", "/tf_static"]:
         assert counts.get(topic, 0) > 0, (topic, counts)
+    types = {t["topic_metadata"]["name"]: t["topic_metadata"]["type"] for t in meta["topics_with_message_count"]}
+    assert types["/linear/interface_heights"] == "slosh_msgs/msg/InterfaceHeights", types
+    assert types["/linear/loads"] == "geometry_msgs/msg/WrenchStamped", types
     # every input the player sent (after the handshake duplicates) is in the bag, by stamp
     sent = {m.log_time for m in r.player.messages if m.topic == "/platform/pose"}
     rec = {ns(d.header.stamp) for _, _, d in a["/platform/pose"]}
