@@ -179,6 +179,9 @@ pub fn is_live(name: &str) -> bool {
             | "input.timeout"
             | "output.cloud_rate"
             | "output.max_particle_speed"
+            | "linear.enabled"
+            | "linear.modes"
+            | "linear.damping"
     )
 }
 
@@ -408,7 +411,8 @@ impl ParamSet {
         let mut decls = BTreeMap::new();
         for (k, v) in &values {
             let ty = ptype_of(v).unwrap_or(match k.as_str() {
-                "mount.xyz" | "mount.rpy" => PType::DoubleArray,
+                // empty by default: the type is not in the value
+                "mount.xyz" | "mount.rpy" | "linear.damping" => PType::DoubleArray,
                 _ => PType::StringArray,
             });
             let description = if is_node_key(k) {
