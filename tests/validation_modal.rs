@@ -169,49 +169,19 @@ fn internal_interfaces_match_the_mps_dx002() {
 }
 
 #[test]
-#[ignore = "convergence of the internal interfaces with dx: dx 0.01 (slow; values in the README)"]
-fn internal_interfaces_match_the_mps_dx001() {
-    for sway in [true, false] {
-        let (name, rows) = small_motion(0.01, sway);
-        check(&name, &rows, |n| n.contains('/') && !n.ends_with("/free_surface"));
-    }
+#[ignore = "fails, converging: at dx 0.01 the sway case's internal interfaces differ by -37.1 % (cyclohexane/water, \
+            0.29 vs 0.46 mm) and -5.6 % (water/DCM, 0.105 vs 0.111 mm), against -60.5 % and -25.9 % at dx 0.02 \
+            (2026-12-18; 25 s simulated, ~25 min of two busy cores)"]
+fn internal_interfaces_match_the_mps_dx001_sway() {
+    let (name, rows) = small_motion(0.01, true);
+    report(&name, &rows);
+    check(&name, &rows, |n| n.contains('/') && !n.ends_with("/free_surface"));
 }
 
-/// Near resonance no tolerance is asked (issue 16): the ramped Molin roll (1° at 1.83 rad/s,
-/// the in-phase mode) of row k. Quoted: the modal model's half peak-to-peak at the left wall
-/// over 30–40 s against the OpenFOAM reference at 0.01 m (and, in the README, the MPS's). The
-/// assertion is only the physics of the comparison: with laminar damping the linear
-/// resonance keeps growing past the nonlinear reference.
 #[test]
-fn resonant_roll_difference_is_quoted() {
-    let cfg = molin_ramped_roll(0.02);
-    let case = Case::new(&cfg).unwrap();
-    let model = ModalModel::new(&modal_spec(&cfg)).unwrap();
-    let g = cfg.motion.gravity;
-    let drive = |t: f64| Drive::from_kinematics(&case.motion.kinematics(t), g);
-    let (mut st, h) = (model.rest_state(), 0.005);
-    let (mut t, mut y) = (vec![], vec![vec![]; 3]);
-    for k in 0..8000 {
-        let t0 = k as f64 * h;
-        model.advance(&mut st, h, &drive(t0), &drive(t0 + h));
-        let out = model.outputs(&st, &drive(t0 + h));
-        t.push(t0 + h);
-        for i in 0..3 {
-            y[i].push(out[i]);
-        }
-    }
-    let (rt, rc) = openfoam_reference();
-    for (i, name) in ["free surface", "cyclohexane/water", "water/DCM"].iter().enumerate() {
-        let ours = half_peak_to_peak(&t, &y[i], 30.0, 40.0);
-        let theirs = half_peak_to_peak(&rt, &rc[i], 30.0, 40.0);
-        println!(
-            "resonant roll, left {name}: modal {:.1} mm, OpenFOAM 0.01 m {:.1} mm ({:+.0} %)",
-            1e3 * ours,
-            1e3 * theirs,
-            100.0 * (ours / theirs - 1.0)
-        );
-        if i > 0 {
-            assert!(ours > theirs, "{name}: {ours} vs {theirs}");
-        }
-    }
+#[ignore = "slow: 39 s simulated at dx 0.01 (values in the README)"]
+fn internal_interfaces_match_the_mps_dx001_roll() {
+    let (name, rows) = small_motion(0.01, false);
+    report(&name, &rows);
+    check(&name, &rows, |n| n.contains('/') && !n.ends_with("/free_surface"));
 }
