@@ -187,7 +187,15 @@ mod tests {
         let meta = std::fs::read_to_string(dir.join("metadata.yaml")).unwrap();
         assert!(meta.contains("name: /loads"), "{meta}");
         assert!(!meta.contains("/particles"), "{meta}");
-        assert!(meta.contains("message_count: 5"), "{meta}");
+        // the counts as fields of the parsed YAML (a text search for "message_count: 5" would
+        // also match 50-59): five /loads, nothing else (the excluded /particles is not counted)
+        let y: serde_yaml_ng::Value = serde_yaml_ng::from_str(&meta).unwrap();
+        let info = &y["rosbag2_bagfile_information"];
+        assert_eq!(info["message_count"].as_u64(), Some(5), "{meta}");
+        let topics = info["topics_with_message_count"].as_sequence().unwrap();
+        assert_eq!(topics.len(), 1, "{meta}");
+        assert_eq!(topics[0]["topic_metadata"]["name"].as_str(), Some("/loads"), "{meta}");
+        assert_eq!(topics[0]["message_count"].as_u64(), Some(5), "{meta}");
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
