@@ -440,16 +440,17 @@ mod tests {
         assert_eq!(n, 2);
     }
 
+    /// Time's split of negative seconds and the DDS type names (the CDR bytes of every
+    /// message the node publishes are in `msgs_cdr_tests.rs`).
     #[test]
-    fn cdr_layout_of_fixed_arrays_and_time() {
-        // Cov36 is 36 doubles with no length prefix: Odometry's size is fixed by its strings
-        let v = serde_json::to_value(Cov36([1.0; 36])).unwrap();
-        assert_eq!(v.as_array().unwrap().len(), 36);
-        let back: Cov36 = serde_json::from_value(v).unwrap();
-        assert_eq!(back, Cov36([1.0; 36]));
+    fn time_and_type_names() {
         let t = Time::from_sec(-1.25);
         assert_eq!((t.sec, t.nanosec), (-2, 750_000_000));
         assert!((t.to_sec() + 1.25).abs() < 1e-12);
         assert_eq!(PoseStamped::package_and_type(), ("geometry_msgs", "PoseStamped"));
     }
 }
+
+#[cfg(test)]
+#[path = "msgs_cdr_tests.rs"]
+mod cdr_tests;
