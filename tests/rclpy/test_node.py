@@ -52,37 +52,61 @@ def tilt_reference(theta):
     return surface, (mass * f[0], mass * f[1]), mass * (z_c * f[0] - x_c * f[1]), mass * G
 
 
+def stop_node(p, sig=signal.SIGINT, timeout_s=5.0):
+    """Stops a node of `node_process` with `sig` (the documented stop: SIGINT or SIGTERM, exit code
+    0, README "The ROS 2 node") and returns its exit code. Records whether it was still running
+    (a node that exited on its own was not stopped normally, whatever its code) and whether it
+    had to be killed after timeout_s."""
+    p.stopped_with = signal.Signals(sig).name
+    p.exited_before_stop = p.poll() is not None
+    if not p.exited_before_stop:
+        t0 = time.monotonic()
+        p.send_signal(sig)
+        try:
+            p.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+            p.killed = True
+        p.shutdown_s = time.monotonic() - t0
+    return p.returncode
+
+
 @pytest.fixture
 def node_process(ros_domain_id, tmp_path):
-    """Starts slosh_node with extra ROS arguments; stops it with SIGINT and checks the exit."""
+    """Starts slosh_node with extra ROS arguments (and `config`, default CONFIG). At the end of the
+    test every node not yet stopped with `stop_node` is stopped with its `stop_signal` (SIGINT by
+    default), and each must have been running until then and have exited with code 0."""
     if not BINARY.exists():
         pytest.fail(f"{BINARY} missing: run `cargo build --release` (scripts/test.sh does)")
     procs = []
 
-    def start(*ros_args):
-        log = open(tmp_path / f"node{len(procs)}.log", "w")
+    def start(*ros_args, config=CONFIG, stop_signal=signal.SIGINT):
+        log_path = tmp_path / f"node{len(procs)}.log"
         p = subprocess.Popen(
-            [str(BINARY), "--ros-args", "--params-file", str(CONFIG), *ros_args],
-            stdout=log,
+            [str(BINARY), "--ros-args", "--params-file", str(config), *ros_args],
+            stdout=open(log_path, "w"),
             stderr=subprocess.STDOUT,
             env=dict(os.environ),
             cwd=tmp_path,  # the node records by default, into slosh_<UTC time>/ here
         )
-        p.log_path = tmp_path / f"node{len(procs)}.log"
+        p.log_path, p.stop_signal = log_path, stop_signal
+        p.stopped_with, p.exited_before_stop, p.killed, p.shutdown_s = None, False, False, None
         procs.append(p)
         return p
 
     yield start
-    for p in procs:
-        if p.poll() is None:
-            t0 = time.monotonic()
-            p.send_signal(signal.SIGINT)
-            try:
-                p.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
-            p.shutdown_s = time.monotonic() - t0
+    problems = []
+    for k, p in enumerate(procs):
+        if p.stopped_with is None:
+            stop_node(p, p.stop_signal)
+        if p.exited_before_stop:
+            problems.append(f"node{k} exited on its own with code {p.returncode} before it was stopped")
+        elif p.killed:
+            problems.append(f"node{k} did not exit within 5 s of {p.stopped_with}: killed")
+        elif p.returncode != 0:
+            problems.append(f"node{k} exited with code {p.returncode} after {p.stopped_with} (expected 0)")
+    assert not problems, "; ".join(problems) + "\n" + "\n".join(node_log(p) for p in procs)
 
 
 def node_log(p):
@@ -236,11 +260,9 @@ def test_parameters_list_get_describe_set(rclpy_context, node_process):
         assert all(abs(g - 0.1) < 1e-3 for g in gaps), gaps
         assert [p.x for p in late[-1].probes] == [0.2, 0.4]
         # clean, prompt shutdown
-        t0 = time.monotonic()
-        proc.send_signal(signal.SIGINT)
-        rc = proc.wait(timeout=5)
-        dt = time.monotonic() - t0
-        assert rc == 0 and dt < 1.0, (rc, dt, node_log(proc))
+        rc = stop_node(proc, signal.SIGINT)
+        assert rc == 0 and not proc.exited_before_stop and proc.shutdown_s < 1.0, (
+            rc, proc.shutdown_s, node_log(proc))
     finally:
         peer.close()
 
@@ -403,7 +425,7 @@ def test_sim_time_from_clock_drives_prescribed_motion(rclpy_context, node_proces
         peer.close()
 
 
-def test_readme_main_command_molin_roll(rclpy_context, ros_domain_id, tmp_path):
+def test_readme_main_command_molin_roll(rclpy_context, node_process):
     """The README's main command (Molin roll, prescribed motion): an rclpy subscriber sees heights
     with the three Molin interfaces and their rest levels (sums of the configured thicknesses,
     1e-9 m), loads, diagnostics naming the particle count (1728 at dx 0.02) and a particle cloud of
@@ -412,11 +434,7 @@ def test_readme_main_command_molin_roll(rclpy_context, ros_domain_id, tmp_path):
 
     from sensor_msgs.msg import PointCloud2
 
-    log = open(tmp_path / "node.log", "w")
-    proc = subprocess.Popen([str(BINARY), "--ros-args", "--params-file", str(ROOT / "config/molin_roll.yaml"),
-                             "-p", "input.source:=prescribed"], stdout=log, stderr=subprocess.STDOUT,
-                            cwd=tmp_path)
-    proc.log_path = tmp_path / "node.log"
+    proc = node_process("-p", "input.source:=prescribed", config=ROOT / "config" / "molin_roll.yaml")
     peer = Peer(rclpy_context, "readme_peer")
     clouds = []
     peer.node.create_subscription(PointCloud2, "/particles", clouds.append, RELIABLE)
@@ -438,5 +456,3 @@ def test_readme_main_command_molin_roll(rclpy_context, ros_domain_id, tmp_path):
         assert all(math.isfinite(w.wrench.force.z) for w in peer.loads)
     finally:
         peer.close()
-        proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=5) == 0

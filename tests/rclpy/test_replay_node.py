@@ -183,7 +183,8 @@ class Run:
         self.player.close()
         # let the last outputs and diagnostics arrive
         self.peer.spin_until(lambda: False, 0.3)
-        if self.proc.poll() is None:
+        self.exited_before_stop = self.proc.poll() is not None
+        if not self.exited_before_stop:
             self.proc.send_signal(sig)
             try:
                 self.proc.wait(timeout=10)
@@ -191,6 +192,12 @@ class Run:
                 self.proc.kill()
                 self.proc.wait()
         self.peer.close()
+
+    def assert_clean_exit(self):
+        """The node ran until `stop` signalled it and then exited with code 0 (README "The ROS 2
+        node": SIGINT/SIGTERM stop it cleanly)."""
+        assert not self.exited_before_stop, f"node exited on its own with code {self.proc.returncode}:\n{self.log()}"
+        assert self.proc.returncode == 0, f"exit code {self.proc.returncode} after SIGINT:\n{self.log()}"
 
 
 def series(heights, probe=0):
@@ -248,7 +255,7 @@ def harmonic_runs(tmp_path_factory):
 
 def test_i_harmonic_roll_interfaces_oscillate_at_the_forcing_frequency(harmonic_runs):
     r = harmonic_runs[0]
-    assert r.proc.returncode == 0, r.log()
+    r.assert_clean_exit()
     t, e, names = series(r.peer.heights, probe=0)
     assert names[0] == "free_surface" and len(names) == 3, names
     assert np.isfinite(e).all()
@@ -355,6 +362,8 @@ def decoded_outputs(bag):
 
 
 def test_vi_replaying_twice_gives_identical_recorded_outputs(harmonic_runs):
+    for r in harmonic_runs:
+        r.assert_clean_exit()
     h1, l1 = decoded_outputs(harmonic_runs[0].bag_dir)
     h2, l2 = decoded_outputs(harmonic_runs[1].bag_dir)
     common_h, common_l = sorted(set(h1) & set(h2)), sorted(set(l1) & set(l2))
@@ -383,7 +392,7 @@ def test_ii_jonswap_outputs_finite_and_load_spectrum_peaks_at_the_sea_state(rclp
         r.play(timeout_s=400)
     finally:
         r.stop()
-    assert r.proc.returncode == 0, r.log()
+    r.assert_clean_exit()
     _, e, _ = series(r.peer.heights)
     assert np.isfinite(e).all()
     lt = np.array([ns(m.header.stamp) for _, m in r.peer.loads]) * 1e-9
@@ -414,7 +423,7 @@ def test_iii_bad_samples_node_alive_warns_with_reasons_outputs_finite(rclpy_cont
         assert r.peer.spin_until(lambda: len(r.peer.diags) > n, 5)
     finally:
         r.stop()
-    assert r.proc.returncode == 0, r.log()
+    r.assert_clean_exit()
     warn = [s.message for d in r.peer.diags for s in d.status
             if s.name == "slosh_node: input" and s.level == DiagnosticStatus.WARN]
     text = " ".join(warn).lower()
@@ -445,11 +454,13 @@ def test_v_kill_9_loses_at_most_the_last_chunk(rclpy_context, tmp_path):
     try:
         # record a few chunks' worth, then kill -9 mid-run
         r.play(until_ns=r.t_first + int(6e9), timeout_s=120)
+        assert r.proc.poll() is None, f"node exited before the kill:\n{r.log()}"
         t_kill = time.time()
         r.proc.send_signal(signal.SIGKILL)
         r.proc.wait(timeout=5)
     finally:
         r.stop()
+    assert r.proc.returncode == -signal.SIGKILL
     path = next(r.bag_dir.glob("*.mcap"))
     size = path.stat().st_size
     log_times, chunks, error = [], 0, None
