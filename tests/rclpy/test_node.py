@@ -19,6 +19,7 @@ import time
 
 import pytest
 import rclpy
+import yaml
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -156,6 +157,27 @@ def quat_about_y(theta):
     return (0.0, math.sin(theta / 2), 0.0, math.cos(theta / 2))
 
 
+def diag_values(diags, name, key):
+    """Every value of `key` in the status `name`, in arrival order."""
+    return [kv.value for d in diags for st in d.status if st.name == name for kv in st.values if kv.key == key]
+
+
+# Liquid at rest in the upright tank: Fx = 0, Fz = −M g, My = M g L/2 (moment about the tank
+# origin, the left bottom corner), M = ρ h L · breadth = 60 kg (the lattice holds exactly that:
+# 10 rows × 30 columns of dx²). The loads are interval means of the momentum balance; at rest
+# the only departure is the lattice settling (spurious currents): 0.2 % of the weight in a 4°
+# tilt held for 1 s (test (i)), 0.11 % at rest (test (iii), measured). Tolerance 1 % of the
+# weight, five times the tilt's figure.
+REST_TOL = 0.01
+
+
+def rest_load_errors(wrenches, mass=RHO * L * H_LIQ * BREADTH, x_c=L / 2):
+    """max |Fx| and |Fz + M g| over the weight, |My − M g x_c| over M g x_c."""
+    w = mass * G
+    return (max(abs(f.force.x) for f in wrenches) / w, max(abs(f.force.z + w) for f in wrenches) / w,
+            max(abs(f.torque.y - w * x_c) for f in wrenches) / (w * x_c))
+
+
 def test_constant_tilted_pose_gives_static_tilt(rclpy_context, node_process):
     """(i) A constant pose tilted 4° about the section normal: heights within 0.3 dx of the exact
     tilted surface and loads within 3 % of the weight (force) and of the moment."""
@@ -267,23 +289,28 @@ def test_parameters_list_get_describe_set(rclpy_context, node_process):
         peer.close()
 
 
-def test_bad_samples_keep_node_alive_with_warnings(rclpy_context, node_process):
+def test_bad_samples_keep_node_alive_with_warnings(rclpy_context, node_process, tmp_path):
     """(iii) NaN, zero and non-unit quaternions, duplicated and backward stamps, a jump back in
-    time and an acceleration spike: the node stays up, /diagnostics WARNs with the reasons, and
-    every output stays finite."""
+    time and an acceleration spike: the node stays up, /diagnostics WARNs with the reasons and
+    counts every rejection once (the per-period `rejected` sum to the bad poses sent, and with
+    `samples_accepted_total` to the poses received, as the node's recording counts them: good
+    poses sent before its subscription matched are lost, the bad ones all come after the
+    handshake), every output stays finite, and the loads at rest (before the faults, and after
+    the jump back resets the solver to rest) are hydrostatic within REST_TOL."""
     proc = node_process()
     peer = Peer(rclpy_context, "bad_peer")
     pose_pub = peer.node.create_publisher(PoseStamped, "/platform/pose", SENSOR)
     clock = peer.node.get_clock()
-    state = {"k": 0, "offset_ns": 0}
+    state = {"k": 0, "offset_ns": 0, "sent_bad": 0, "sent_ok": 0, "first_bad_ns": None, "restart_ns": None}
 
-    def pose(stamp_ns, x=0.0, q=(0.0, 0.0, 0.0, 1.0)):
+    def pose(stamp_ns, x=0.0, q=(0.0, 0.0, 0.0, 1.0), rejected=False):
         p = PoseStamped()
         p.header.stamp.sec, p.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
         p.header.frame_id = "base_link"
         p.pose.position.x = x
         p.pose.orientation.x, p.pose.orientation.y, p.pose.orientation.z, p.pose.orientation.w = q
         pose_pub.publish(p)
+        state["sent_bad" if rejected else "sent_ok"] += 1
 
     def good():
         pose(clock.now().nanoseconds + state["offset_ns"])
@@ -292,30 +319,40 @@ def test_bad_samples_keep_node_alive_with_warnings(rclpy_context, node_process):
         k = state["k"]
         state["k"] += 1
         now = clock.now().nanoseconds + state["offset_ns"]
+        state["first_bad_ns"] = state["first_bad_ns"] or now
         case = k % 7
         if case == 0:
-            pose(now, x=float("nan"))
+            pose(now, x=float("nan"), rejected=True)
         elif case == 1:
-            pose(now, q=(0.0, 0.0, 0.0, 0.0))
+            pose(now, q=(0.0, 0.0, 0.0, 0.0), rejected=True)
         elif case == 2:
-            pose(now, q=(0.0, 0.0, 0.0, 2.0))
+            pose(now, q=(0.0, 0.0, 0.0, 2.0), rejected=True)
         elif case == 3:
             pose(now)
-            pose(now)  # duplicated stamp
+            pose(now, rejected=True)  # duplicated stamp
         elif case == 4:
-            pose(now - 200_000_000)  # 0.2 s behind
+            # 0.2 s behind now, about 0.18 s behind the last accepted stamp: rejected (a jump back
+            # beyond input.restart_threshold, 1 s, would restart instead)
+            pose(now - 200_000_000, rejected=True)
         elif case == 5:
-            pose(now, x=0.5)  # 0.5 m in one sample period: acceleration spike
-            pose(now + 20_000_000, x=0.0)
+            # 0.5 m in 10 ms and back: an acceleration spike, clamped (both accepted); the next
+            # good stamp comes at least 20 ms after `now` (period_s), so it is never behind this one
+            pose(now, x=0.5)
+            pose(now + 10_000_000, x=0.0)
         else:
             good()
 
+    def restarted():
+        state["restart_ns"] = state["restart_ns"] or clock.now().nanoseconds + state["offset_ns"]
+        good()
+
     try:
-        assert peer.spin_until(lambda: peer.heights, 30, good), node_log(proc)
+        # ten outputs at rest (0.2 s simulated), then the faults
+        assert peer.spin_until(lambda: len(peer.heights) >= 10, 30, good), node_log(proc)
         assert peer.spin_until(lambda: state["k"] >= 120, 60, bad, period_s=0.02)
         state["offset_ns"] = -60_000_000_000  # the bag restarts 60 s back
         n_diag = len(peer.diags)
-        assert peer.spin_until(lambda: len(peer.diags) >= n_diag + 3, 30, good, period_s=0.02)
+        assert peer.spin_until(lambda: len(peer.diags) >= n_diag + 3, 30, restarted, period_s=0.02)
         assert proc.poll() is None, node_log(proc)
         inputs = [s for d in peer.diags for s in d.status if s.name == "slosh_node: input"]
         warn = " | ".join(s.message for s in inputs if s.level == DiagnosticStatus.WARN)
@@ -324,6 +361,9 @@ def test_bad_samples_keep_node_alive_with_warnings(rclpy_context, node_process):
             assert reason in warn, f"no WARN with {reason!r} in: {warn}"
         n_out = len(peer.heights)
         assert peer.spin_until(lambda: len(peer.heights) >= n_out + 10, 30, good, period_s=0.02), node_log(proc)
+        # nothing more sent: two more diagnostics periods hold every sample's count
+        n_diag = len(peer.diags)
+        assert peer.spin_until(lambda: len(peer.diags) >= n_diag + 2, 10), node_log(proc)
         for m in peer.heights:
             for p in m.probes:
                 assert all(math.isfinite(e) for e, f in zip(p.elevation, p.found) if f)
@@ -332,6 +372,31 @@ def test_bad_samples_keep_node_alive_with_warnings(rclpy_context, node_process):
             f = w.wrench
             assert all(math.isfinite(v) for v in (f.force.x, f.force.y, f.force.z, f.torque.x, f.torque.y, f.torque.z))
         assert proc.poll() is None, node_log(proc)
+        # every rejection counted once, every other pose received accepted (the recording, final
+        # after a clean stop, counts the poses received)
+        rejected = sum(int(v) for v in diag_values(peer.diags, "slosh_node: input", "rejected"))
+        accepted = int(diag_values(peer.diags, "slosh_node: input", "samples_accepted_total")[-1])
+        resets = sum(int(v) for v in diag_values(peer.diags, "slosh_node: input", "resets"))
+        assert stop_node(proc) == 0 and not proc.exited_before_stop, node_log(proc)
+        (meta,) = tmp_path.glob("slosh_*/metadata.yaml")
+        info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+        received = {t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]}
+        received = received["/platform/pose"]
+        counts = (f"rejected {rejected} of {state['sent_bad']} bad poses sent; accepted {accepted}, received "
+                  f"{received} of {state['sent_bad'] + state['sent_ok']} poses sent; resets {resets}")
+        print(counts)
+        assert (rejected, accepted + rejected, resets) == (state["sent_bad"], received, 1), counts
+        # at rest: before the first fault, and after the jump back (the solver restarts at rest)
+        t_bad, t_restart = state["first_bad_ns"] * 1e-9, state["restart_ns"] * 1e-9
+        # (the loads after the restart are stamped 60 s back, before the faults' stamps)
+        before = [w.wrench for w in peer.loads if t_restart + 30.0 < stamp_s(w.header.stamp) < t_bad - 0.05]
+        after = [w.wrench for w in peer.loads if t_restart <= stamp_s(w.header.stamp) < t_restart + 30.0]
+        errs = rest_load_errors(before + after)
+        summary = (f"at rest ({len(before)} loads before the faults, {len(after)} after the restart): "
+                   f"|Fx| {errs[0]:.3%}, |Fz + M g| {errs[1]:.3%} of the weight, |My - M g L/2| {errs[2]:.3%} "
+                   f"of M g L/2 (tol {REST_TOL:.0%})")
+        print(summary)
+        assert len(before) >= 5 and len(after) >= 10 and max(errs) < REST_TOL, summary
     finally:
         peer.close()
 
@@ -429,17 +494,31 @@ def test_readme_main_command_molin_roll(rclpy_context, node_process):
     """The README's main command (Molin roll, prescribed motion): an rclpy subscriber sees heights
     with the three Molin interfaces and their rest levels (sums of the configured thicknesses,
     1e-9 m), loads, diagnostics naming the particle count (1728 at dx 0.02) and a particle cloud of
-    1728 points inside the tank with phases 0..2."""
+    1728 points inside the tank with phases 0..2.
+
+    Loads against hydrostatics: M = Σ ρ_k h_k L · breadth = 661.9 kg from the configuration (the
+    lattice's whole rows hold 0.06 % more: 8, 7 and 17 rows of 0.02 m for 0.157, 0.149 and
+    0.333 m). The 1° roll about the bottom centre changes Fz by at most 1 − cos 1° = 0.015 % and the
+    pivot's accelerations A ω² r ≤ 0.2 % of g, so Fz = −M g within 1 % of the weight (the load
+    meter's interval means at rest hold 0.11 %, test (iii)). Fx is not known without the node's
+    time base (the wall clock at its start), so the first 25 loads received (0.5 s of outputs, from
+    t ≤ 1.2 s since the peer starts with the node) are held between two bounds: the quasi-static
+    roll's M (g sin A + A ω² z_c) = 1.91 % of the weight (z_c = 0.283 m above the pivot) plus the
+    same 1 %, and, from below, M g sin θ where every such window sees |θ| ≥ 0.79°
+    (1° sin(1.83 · 0.5 s)): 1.38 % minus 1 %. At rest Fx is 0 (test (iii)), so a node ignoring the
+    motion fails the lower bound. Measured: |Fz + M g| ≤ 0.17 %, max |Fx| 1.40 %."""
     import struct
 
     from sensor_msgs.msg import PointCloud2
 
-    proc = node_process("-p", "input.source:=prescribed", config=ROOT / "config" / "molin_roll.yaml")
+    config = ROOT / "config" / "molin_roll.yaml"
+    proc = node_process("-p", "input.source:=prescribed", config=config)
     peer = Peer(rclpy_context, "readme_peer")
     clouds = []
     peer.node.create_subscription(PointCloud2, "/particles", clouds.append, RELIABLE)
     try:
-        assert peer.spin_until(lambda: peer.heights and peer.loads and peer.diags and clouds, 60), node_log(proc)
+        assert peer.spin_until(lambda: peer.heights and len(peer.loads) >= 25 and peer.diags and clouds, 60), \
+            node_log(proc)
         pr = peer.heights[-1].probes[0]
         assert pr.name == "left" and pr.x == 0.02
         assert list(pr.interfaces) == ["free_surface", "cyclohexane/water", "water/dichloromethane"]
@@ -453,6 +532,24 @@ def test_readme_main_command_molin_roll(rclpy_context, node_process):
         pts = list(struct.iter_unpack("<5f", bytes(c.data)))
         assert all(0.0 <= x <= 1.08 and y == 0.0 and 0.0 <= z <= 0.9 for x, y, z, _, _ in pts)
         assert sorted({int(ph) for _, _, _, ph, _ in pts}) == [0, 1, 2]
-        assert all(math.isfinite(w.wrench.force.z) for w in peer.loads)
+        p = yaml.safe_load(config.read_text())["slosh_node"]["ros__parameters"]
+        length, breadth = p["tank"]["length"], p["tank"]["breadth"]
+        rho, h = p["layers"]["density"], p["layers"]["thickness"]  # top to bottom
+        mass = sum(r * t for r, t in zip(rho, h)) * length * breadth
+        weight = mass * G
+        z_mid = [sum(h[k + 1:]) + h[k] / 2 for k in range(len(h))]
+        z_c = sum(r * t * z for r, t, z in zip(rho, h, z_mid)) * length * breadth / mass
+        amp, w = math.radians(p["motion"]["roll"]["amplitude"]), p["motion"]["roll"]["frequency"]
+        fx_bound = mass * (G * math.sin(amp) + amp * w**2 * z_c) / weight + 0.01
+        fx_least = math.sin(amp * math.sin(w * 0.5)) - 0.01
+        assert abs(mass - 661.87) < 0.01 and abs(z_c - 0.2827) < 1e-4 and abs(fx_bound - 0.0291) < 1e-4
+        assert abs(fx_least - 0.0038) < 1e-4
+        ws = [m.wrench for m in peer.loads[:25]]
+        fz_err = max(abs(f.force.z + weight) for f in ws) / weight
+        fx_max = max(abs(f.force.x) for f in ws) / weight
+        summary = (f"{len(ws)} loads: max |Fz + M g| {fz_err:.3%} of the weight (tol 1 %), max |Fx| {fx_max:.3%} "
+                   f"(bounds {fx_least:.2%}, {fx_bound:.2%})")
+        print(summary)
+        assert fz_err < 0.01 and fx_least < fx_max < fx_bound, summary
     finally:
         peer.close()
