@@ -401,26 +401,48 @@ def test_bad_samples_keep_node_alive_with_warnings(rclpy_context, node_process, 
         peer.close()
 
 
+def quat_mul(a, b):
+    """Hamilton product of (x, y, z, w) quaternions."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz)
+
+
+def rotate_t(q, v):
+    """Rᵀ v for the rotation of the unit quaternion q (x, y, z, w): world → body."""
+    x, y, z, w = q
+    r = [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+         [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
+    return tuple(sum(r[i][k] * v[i] for i in range(3)) for k in range(3))
+
+
 def test_odometry_and_imu_input(rclpy_context, node_process):
-    """Odometry (fixed 36-double covariances on the wire) and Imu (specific force) as inputs: a
-    pose tilted 4° about the section normal with the IMU reading a 0.5 m/s² platform
-    acceleration along world x. The node decodes both: the case starts at rest in equilibrium with
-    f = Rᵀ(g − a), so the first loads (0.06 s, before the solver's spurious currents matter; the
-    longer window is the xfail test above) equal M f within 3 % of the weight, and the out-of-plane
-    gravity it reports is 0 within 1e-4 m/s²."""
+    """Odometry (fixed 36-double covariances on the wire) and Imu (specific force) as inputs. The
+    platform is pitched θ = 4° about the section normal (y) and rolled φ = 3° about its own x (out
+    of the section), and accelerates at a = −0.5 m/s² along world x; the IMU reads the specific
+    force f_b = Rᵀ(a − g). The case starts at rest in equilibrium with the body force −f_b, so the
+    early loads (outputs 2–4, 0.04–0.08 s) are the quasi-static hydrostatic ones, F = −M f_b: Fx = M (g sin θ − a cos θ),
+    tilt and acceleration adding, = 12.06 % of the weight, Fz = −99.26 % of it. A node ignoring the
+    IMU (acceleration from the constant odometry pose: 0) gives Fx = M g sin θ = 6.98 %, one ignoring
+    both 0, against a tolerance of 1 % of the weight (measured: see the printed errors; the static
+    tilt of test (i) holds 0.2 %). With the IMU on, the in-plane body force does not depend on the
+    orientation (Rᵀ(R f_b + g) − Rᵀ g = f_b), so the orientation is checked where it alone acts:
+    the out-of-plane gravity the node reports, g cos θ sin φ = 0.512 m/s², within 1e-3 m/s² (a node
+    ignoring the orientation reports 0; the diagnostic prints 4 decimals)."""
     from nav_msgs.msg import Odometry
     from sensor_msgs.msg import Imu
 
-    theta, a_x = math.radians(4.0), 0.5
+    theta, phi, a_x = math.radians(4.0), math.radians(3.0), -0.5
     proc = node_process("-p", "input.source:=odometry", "-p", "input.use_imu:=true")
     peer = Peer(rclpy_context, "odom_peer")
     odom_pub = peer.node.create_publisher(Odometry, "/platform/odom", SENSOR)
     imu_pub = peer.node.create_publisher(Imu, "/platform/imu", SENSOR)
-    q = quat_about_y(theta)
-    c, s = math.cos(theta), math.sin(theta)
-    # specific force in the body frame: Rᵀ (a − g_world), R = rotation about y by θ
-    fw = (a_x, 0.0, G)
-    f_body = (c * fw[0] - s * fw[2], 0.0, s * fw[0] + c * fw[2])
+    # R = R_y(θ) R_x(φ): pitch about world y, then roll about the body x
+    q = quat_mul(quat_about_y(theta), (math.sin(phi / 2), 0.0, 0.0, math.cos(phi / 2)))
+    f_body = rotate_t(q, (a_x, 0.0, G))  # Rᵀ (a − g_world), g_world = (0, 0, −g)
+    g_body = rotate_t(q, (0.0, 0.0, -G))
 
     def publish():
         now = peer.node.get_clock().now().to_msg()
@@ -436,18 +458,24 @@ def test_odometry_and_imu_input(rclpy_context, node_process):
         imu_pub.publish(i)
 
     try:
-        assert peer.spin_until(lambda: len(peer.loads) >= 3 and peer.diags, 30, publish), node_log(proc)
-        # body force in the tank frame: Rᵀ(g_world − a) with g_world = (0, 0, −g)
-        gx, gz = -a_x, -G
-        f = (c * gx - s * gz, s * gx + c * gz)
+        assert peer.spin_until(lambda: len(peer.loads) >= 4 and peer.diags, 30, publish), node_log(proc)
         mass = RHO * L * H_LIQ * BREADTH
         weight = mass * G
-        for w in peer.loads[:3]:
-            assert abs(w.wrench.force.x - mass * f[0]) < 0.03 * weight, (w.wrench.force.x, mass * f[0])
-            assert abs(w.wrench.force.z - mass * f[1]) < 0.03 * weight, (w.wrench.force.z, mass * f[1])
-        inputs = [kv for d in peer.diags for st in d.status if st.name == "slosh_node: input" for kv in st.values]
-        oop = [float(kv.value) for kv in inputs if kv.key == "out_of_plane_gravity_m_s2"]
-        assert oop and all(abs(v) < 1e-4 for v in oop), oop
+        fx, fz = -mass * f_body[0], -mass * f_body[2]  # the tank frame is the body frame (no mount)
+        assert abs(fx / weight - 0.1206) < 1e-4 and abs(fz / weight + 0.9926) < 1e-4  # the numbers above
+        ignoring_imu = mass * g_body[0]
+        # loads are interval means; the first one starts from the lattice at rest (as in test (i))
+        early = peer.loads[1:4]
+        errs = [(abs(w.wrench.force.x - fx) / weight, abs(w.wrench.force.z - fz) / weight) for w in early]
+        summary = (f"Fx {[round(w.wrench.force.x / weight, 4) for w in early]} of the weight, reference "
+                   f"{fx / weight:.4f} (ignoring the IMU {ignoring_imu / weight:.4f}); errors Fx "
+                   f"{max(e[0] for e in errs):.3%}, Fz {max(e[1] for e in errs):.3%} of the weight (tol 1 %)")
+        print(summary)
+        assert all(ex < 0.01 and ez < 0.01 for ex, ez in errs), summary
+        oop = [float(v) for v in diag_values(peer.diags, "slosh_node: input", "out_of_plane_gravity_m_s2")]
+        want = G * math.cos(theta) * math.sin(phi)
+        assert abs(abs(g_body[1]) - want) < 1e-12
+        assert oop and all(abs(v - want) < 1e-3 for v in oop), (oop, want)
         assert proc.poll() is None
     finally:
         peer.close()
