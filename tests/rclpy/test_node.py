@@ -2,12 +2,16 @@
 
 Run only through scripts/netns.sh (loopback-only namespace; conftest.py checks). Each test has its
 own ROS_DOMAIN_ID and starts its own node from target/release/slosh_node (scripts/test.sh builds
-it first). Tests wait for the node's first output (the handshake) instead of sleeping.
+it first). Tests wait for the node's first output (the handshake) instead of sleeping. Every node
+must still run when the test stops it and exit with code 0 after SIGINT/SIGTERM (`node_process`).
 
-Reference values:
+Reference values (hydrostatics, M = Σ ρ h L · breadth):
 - static tilt θ of a liquid layer of depth h in a tank of length L: free surface
   z(x) = h + tan θ (x − L/2); weight and moment of the tilted trapezoid (derived in
-  `tilt_reference`).
+  `tilt_reference`);
+- at rest: Fx = 0, Fz = −M g, My = M g L/2 (`rest_load_errors`);
+- quasi-static: M times the body force at the liquid's centroid, for a body force f (odometry and
+  IMU test) or a slow roll about a fixed pivot (`quasi_static_roll_loads`).
 """
 
 import math
@@ -481,31 +485,81 @@ def test_odometry_and_imu_input(rclpy_context, node_process):
         peer.close()
 
 
+# The prescribed motion of the /clock test: roll θ(t) = A cos(ω t) about the bottom centre,
+# slow against the first mode (ω1 = sqrt(g k tanh(k h)) = 6.33 rad/s, k = π/L).
+ROLL_A, ROLL_W, PIVOT = math.radians(4.0), 1.2, (L / 2, 0.0)
+
+
+def quasi_static_roll_loads(t):
+    """(Fx, Fz) of the liquid moving rigidly with the rolled tank (tank frame): M times the body
+    force at the liquid's centroid r_c (the body force is affine in r, so Σ m f = M f(r_c)):
+    Rᵀg − Rᵀ r̈_c with r_c's world position p + R(θ)(r_c − p) about the fixed pivot p, i.e.
+    (g sin θ, −g cos θ) − α (d_z, −d_x) + ω² d, d = r_c − p; r_c of the surface tilted by θ."""
+    th, om = ROLL_A * math.cos(ROLL_W * t), -ROLL_A * ROLL_W * math.sin(ROLL_W * t)
+    al = -ROLL_W**2 * th
+    s = math.tan(th)
+    d = (L / 2 + s * L**2 / (12 * H_LIQ) - PIVOT[0], H_LIQ / 2 + s**2 * L**2 / (24 * H_LIQ) - PIVOT[1])
+    mass = RHO * L * H_LIQ * BREADTH
+    return (mass * (G * math.sin(th) - al * d[1] + om**2 * d[0]),
+            mass * (-G * math.cos(th) + al * d[0] + om**2 * d[1]))
+
+
 def test_sim_time_from_clock_drives_prescribed_motion(rclpy_context, node_process):
     """use_sim_time with the prescribed motion: /clock (rosgraph_msgs/Clock) is the time base. The
-    solver never runs past the newest clock (every heights stamp ≤ the newest clock sent) and outputs come every 1/run.output_rate s of that time (to 1 µs); when /clock
-    stops, the outputs stop too."""
+    solver never runs past the newest clock (every heights stamp ≤ the newest clock sent) and
+    outputs come every 1/run.output_rate s of that time (to 1 µs); when /clock stops, the outputs
+    stop too. The motion is the slow roll above, at the time of /clock: the clock is held at
+    1000 s until the node's diagnostics carry it (so its time base is 1000 s), then advances 5 ms
+    per tick of ≥ 10 ms of wall time (clock time at ≤ half the wall's). The loads (the outputs from
+    0.04 s to 1.2 s, θ from 4° down to 0.6°) are the quasi-static ones within 1 % of the weight
+    (quasi-static error: the first mode's share of the mass, 0.6, times (ω/ω1)² ≈ 0.04 of
+    M g θ, ≤ 0.15 % of the weight; the static tilt of test (i) holds 0.2 %). Fx falls from 7.1 %
+    of the weight to 1.2 %: a node ignoring the motion, holding it at its start or evaluating it on
+    the wall clock is off by up to 6 % of the weight (measured: max error 0.25 %, printed). Stopped with SIGTERM (exit code 0)."""
     from rosgraph_msgs.msg import Clock
 
-    proc = node_process("-p", "input.source:=prescribed", "-p", "use_sim_time:=true")
+    proc = node_process("-p", "input.source:=prescribed", "-p", "use_sim_time:=true",
+                        "-p", f"motion.roll.amplitude:={math.degrees(ROLL_A)}",
+                        "-p", f"motion.roll.frequency:={ROLL_W}", "-p", "motion.roll.phase_deg:=90.0",
+                        "-p", f"motion.pivot_x:={PIVOT[0]}", "-p", f"motion.pivot_z:={PIVOT[1]}",
+                        stop_signal=signal.SIGTERM)
     peer = Peer(rclpy_context, "clock_peer")
     clock_pub = peer.node.create_publisher(Clock, "/clock", RELIABLE)
-    t_sim = {"ns": 1_000 * 1_000_000_000, "sent": []}
+    t0_ns = 1_000 * 1_000_000_000
+    t_sim = {"ns": t0_ns, "sent": []}
 
-    def tick():
+    def tick(step_ns=5_000_000):
         m = Clock()
         m.clock.sec, m.clock.nanosec = divmod(t_sim["ns"], 1_000_000_000)
         clock_pub.publish(m)
         t_sim["sent"].append(t_sim["ns"] * 1e-9)
-        t_sim["ns"] += 10_000_000  # 10 ms of simulated time per tick
+        t_sim["ns"] += step_ns
 
     try:
-        assert peer.spin_until(lambda: len(peer.heights) >= 20, 60, tick, period_s=0.01), node_log(proc)
+        assert peer.spin_until(lambda: any(d.header.stamp.sec == 1000 and d.header.stamp.nanosec == 0
+                                           for d in peer.diags), 30, lambda: tick(0)), node_log(proc)
+        assert peer.spin_until(lambda: len(peer.heights) >= 60, 60, tick, period_s=0.01), node_log(proc)
         newest = t_sim["sent"][-1]
         stamps = [stamp_s(m.header.stamp) for m in peer.heights]
         assert stamps[0] >= 1000.0 - 1e-9 and all(s <= newest + 1e-9 for s in stamps), (stamps[0], stamps[-1], newest)
         gaps = [b - a for a, b in zip(stamps, stamps[1:])]
         assert all(abs(g - 0.02) < 1e-6 for g in gaps), gaps
+        # the loads: interval means over (t − 0.02, t], compared with the reference's mean there
+        weight = RHO * L * H_LIQ * BREADTH * G
+        errs = []
+        for w in peer.loads:
+            t = stamp_s(w.header.stamp) - 1000.0
+            if t < 0.03:
+                continue  # the first interval starts from the lattice at rest
+            ref = [quasi_static_roll_loads(t - 0.02 * (k + 0.5) / 4) for k in range(4)]
+            fx, fz = (sum(r[i] for r in ref) / 4 for i in range(2))
+            errs.append((t, w.wrench.force.x / weight, fx / weight, abs(w.wrench.force.x - fx) / weight,
+                         abs(w.wrench.force.z - fz) / weight))
+        summary = (f"{len(errs)} loads, t {errs[0][0]:.2f}-{errs[-1][0]:.2f} s: Fx {errs[0][1]:.4f} -> {errs[-1][1]:.4f}"
+                   f" of the weight (reference {errs[0][2]:.4f} -> {errs[-1][2]:.4f}); max error Fx "
+                   f"{max(e[3] for e in errs):.3%}, Fz {max(e[4] for e in errs):.3%} of the weight (tol 1 %)")
+        print(summary)
+        assert len(errs) >= 50 and all(e[3] < 0.01 and e[4] < 0.01 for e in errs), summary
         # clock stops: the solver holds at the last clock, so no output beyond it
         last_clock = t_sim["sent"][-1]
         peer.spin_until(lambda: False, 1.0)
