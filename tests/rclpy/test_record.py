@@ -163,8 +163,11 @@ def test_builtin_schemas_match_the_installed_definitions():
 def test_kill_9_leaves_a_file_readable_up_to_its_last_chunk(tmp_path):
     # A run killed once metadata.yaml has been rewritten a few times (chunk interval 1 s). The
     # Molin tank at rest at its configured dx = 0.02 m stays stable (the coarse peer_sway run
-    # diverges after ~1 s of simulation) and runs at RTF ~0.2, so 4 s of simulation outlast the kill.
-    args = [str(SLOSH), "run", str(ROOT / "config" / "molin_rest.yaml"), "--duration", "4",
+    # diverges after ~1 s of simulation). It is asked for an hour of simulation, which no machine
+    # finishes before the kill (this one runs it at RTF ~0.2-0.4, the kill comes after ~5 s of
+    # wall time), and the test checks that it is still running when killed, so a run that ended
+    # first fails here by name instead of as a missing truncation.
+    args = [str(SLOSH), "run", str(ROOT / "config" / "molin_rest.yaml"), "--duration", "3600",
             "--out", str(tmp_path / "out"), "--record", str(tmp_path / "bag"), "--quiet"]
     proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     meta = tmp_path / "bag" / "metadata.yaml"
@@ -176,7 +179,8 @@ def test_kill_9_leaves_a_file_readable_up_to_its_last_chunk(tmp_path):
                 info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
                 counted.append(info["message_count"])
             time.sleep(0.1)
-        time.sleep(0.45)  # somewhere inside a chunk
+        time.sleep(0.45)  # somewhere inside a chunk (wall time, against the 1 s chunk interval)
+        assert proc.poll() is None, f"the run ended (code {proc.returncode}) before the kill"
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)
     finally:
