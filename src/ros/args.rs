@@ -1,6 +1,7 @@
 //! The ROS 2 command line (`--ros-args ... [--]`), which ros2-client does not parse but launch
 //! files pass: `--params-file FILE`, `-p/--param name:=value`, `-r/--remap from:=to` (with the
-//! special `__ns` and `__node`/`__name`), `--log-level [logger:=]LEVEL`. Logging flags that
+//! special `__ns` and `__node`/`__name`), `--log-level [logger:=]LEVEL`, and the node's own
+//! `--print-params`. Logging flags that
 //! only rcl knows (`--enable-rosout-logs`, ...) are accepted and ignored.
 
 use std::path::PathBuf;
@@ -17,6 +18,9 @@ pub struct RosArgs {
     pub log_level: Option<String>,
     /// arguments outside `--ros-args` sections
     pub other: Vec<String>,
+    /// `--print-params` (inside or outside `--ros-args`): print the resolved parameters as a
+    /// `ros2 param dump`-style file and exit, before any DDS traffic.
+    pub print_params: bool,
 }
 
 fn split_assign(s: &str) -> Option<(&str, &str)> {
@@ -43,6 +47,10 @@ impl RosArgs {
         let mut it = args.into_iter().peekable();
         let mut in_ros = false;
         while let Some(a) = it.next() {
+            if a == "--print-params" {
+                out.print_params = true;
+                continue;
+            }
             if !in_ros {
                 if a == "--ros-args" {
                     in_ros = true;

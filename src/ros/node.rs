@@ -42,7 +42,9 @@ messages!(
 
 const USAGE: &str = "slosh_node: multiphase MPS sloshing tank driven by platform topics (ROS 2).
 usage: slosh_node --ros-args [--params-file FILE] [-p name:=value]... [-r __ns:=/ns] [-r __node:=name]
-                  [-r from:=to]... [--log-level debug|info|warn|error]
+                  [-r from:=to]... [--log-level debug|info|warn|error] [--print-params]
+--print-params prints the resolved parameters as a ros2 param dump-style file (readable by
+--params-file) and exits without starting the node.
 Start it through scripts/netns.sh on shared machines (loopback-only DDS). See README.";
 
 /// Topic names as the node spells them (relative ones live in the node's namespace).
@@ -191,6 +193,16 @@ pub fn run(argv: Vec<String>, make_tap: TapFactory) -> Result<(), Exit> {
             .map_err(|e| config_error(format!("-p {k}: {e}")))?;
     }
     let (cfg, np) = params.resolve().map_err(config_error)?;
+    if args.print_params {
+        // the fully qualified name, as `ros2 param dump` writes it
+        let fq = if ns == "/" {
+            format!("/{node_name}")
+        } else {
+            format!("{ns}/{node_name}")
+        };
+        print!("{}", params.to_yaml(&fq));
+        return Ok(());
+    }
     // build the case and the linear model first: a bad configuration fails before any DDS
     // traffic
     Case::new(&cfg).map_err(config_error)?;
