@@ -179,7 +179,9 @@ fn internal_interfaces_match_the_mps_dx001_sway() {
 }
 
 #[test]
-#[ignore = "slow: 39 s simulated at dx 0.01 (values in the README)"]
+#[ignore = "fails: at dx 0.01 the roll case's internal interfaces differ by -3.5 % (cyclohexane/water, 3.16 vs \
+            3.27 mm) and -24.1 % (water/DCM, 1.12 vs 1.47 mm), against -47.3 % and +24.3 % at dx 0.02; free surface \
+            -2.8 %, fx +0.3 %, my -1.1 % (2026-12-18; 39 s simulated, 44 min of two busy cores)"]
 fn internal_interfaces_match_the_mps_dx001_roll() {
     let (name, rows) = small_motion(0.01, false);
     report(&name, &rows);
