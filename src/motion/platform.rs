@@ -344,10 +344,19 @@ impl PlatformMotion {
                 }
             }
             Sample::Odometry { t, p, q, v, w } => {
-                if finite(&[t]) && finite(&v) && finite(&w) {
-                    self.twist = Some((t, v, w, true));
+                if !finite(&v) || !finite(&w) {
+                    ev.push(Event::Rejected(format!(
+                        "pose at t={t}: NaN or Inf in the odometry twist"
+                    )));
+                } else {
+                    // the pose pairs with its own twist; a rejected sample keeps neither
+                    let old = self.twist.replace((t, v, w, true));
+                    let pose = self.push_pose(t, p, q);
+                    if pose.iter().any(|e| matches!(e, Event::Rejected(_))) {
+                        self.twist = old;
+                    }
+                    ev.extend(pose);
                 }
-                ev.extend(self.push_pose(t, p, q));
             }
             Sample::Pose { t, p, q } => ev.extend(self.push_pose(t, p, q)),
         }
@@ -371,6 +380,8 @@ impl PlatformMotion {
             ))];
         }
         let q = q.map(|v| v / qn);
+        // a reset clears the history (below, once the pose is known to be taken)
+        let mut reset = false;
         if let Some(last) = self.last {
             let dt = t - last.t;
             if dt == 0.0 {
@@ -378,7 +389,7 @@ impl PlatformMotion {
             }
             if dt < 0.0 {
                 if -dt > self.cfg.restart_threshold {
-                    self.clear();
+                    reset = true;
                     ev.push(Event::Reset(format!(
                         "time jumped back by {:.3} s (restarted bag?): history cleared, solver reset to rest",
                         -dt
@@ -390,17 +401,22 @@ impl PlatformMotion {
                     ))];
                 }
             } else if dt > self.cfg.max_gap {
-                self.clear();
+                reset = true;
                 ev.push(Event::Reset(format!(
                     "gap of {dt:.3} s between poses (> input.max_gap {} s): history cleared, solver reset to rest",
                     self.cfg.max_gap
                 )));
             }
         }
+        let (last, twist, imu) = if reset {
+            (None, None, None)
+        } else {
+            (self.last, self.twist, self.imu)
+        };
         let r_wp = quat_to_matrix(q);
         let r_w = mul(&r_wp, self.cfg.mount_xyz);
-        let twist = self.twist.filter(|tw| (tw.0 - t).abs() <= self.cfg.twist_tolerance);
-        let (v_p, omega) = match (twist, self.last) {
+        let twist = twist.filter(|tw| (tw.0 - t).abs() <= self.cfg.twist_tolerance);
+        let (v_p, omega) = match (twist, last) {
             (Some((_, v, w, body)), _) => {
                 if body {
                     (mul(&r_wp, v), mul(&r_wp, w))
@@ -416,7 +432,7 @@ impl PlatformMotion {
             (None, None) => ([0.0; 3], [0.0; 3]),
         };
         let v_tank = add(v_p, cross(omega, r_w));
-        let (mut a, mut alpha) = match self.last {
+        let (mut a, mut alpha) = match last {
             Some(last) => {
                 let dt = t - last.t;
                 let k = if self.cfg.cutoff_hz > 0.0 {
@@ -436,18 +452,26 @@ impl PlatformMotion {
         let g_w = [0.0, 0.0, -self.cfg.gravity];
         // the measured specific force replaces the differentiated acceleration (IMU at the
         // platform origin; the tank origin adds the rigid-body terms)
-        let a_used = match self
-            .imu
-            .filter(|im| (im.0 - t).abs() <= self.cfg.twist_tolerance.max(0.05))
-        {
+        let imu = imu.filter(|im| (im.0 - t).abs() <= self.cfg.twist_tolerance.max(0.05));
+        let mut a_used = match imu {
             Some((_, f)) => {
-                self.imu_used += 1;
                 let a_p = add(mul(&r_wp, f), g_w);
                 add(add(a_p, cross(alpha, r_w)), cross(omega, cross(omega, r_w)))
             }
             None => a,
         };
-        let mut a_used = a_used;
+        // values beyond f64's range (a huge position differenced, a huge twist) would reach the
+        // solver as NaN (an infinite acceleration "clamped" by inf × 0): the pose is dropped.
+        // A finite norm also keeps the squares (the centripetal terms) finite.
+        if ![v_tank, omega, a, alpha, a_used].iter().all(|v| norm(*v).is_finite()) {
+            return vec![Event::Rejected(format!(
+                "pose at t={t}: velocity or acceleration beyond the range of f64 (a huge position, twist or IMU value)"
+            ))];
+        }
+        if reset {
+            self.clear();
+        }
+        self.imu_used += imu.is_some() as u64;
         let na = norm(a_used);
         if na > self.cfg.max_linear_acceleration {
             ev.push(Event::Clamped(format!(
@@ -545,3 +569,7 @@ impl PlatformMotion {
 #[cfg(test)]
 #[path = "platform_tests.rs"]
 mod tests;
+
+#[cfg(test)]
+#[path = "platform_proptests.rs"]
+pub(crate) mod proptests;

@@ -44,10 +44,16 @@ impl Window {
             _ => r.to_string(),
         };
         let shape: String = text.chars().filter(|c| !c.is_ascii_digit() && *c != '.').collect();
+        // at most 16 entries: 15 reasons, then one entry counting all others (every reason is
+        // counted once)
         if let Some(e) = self.reasons.iter_mut().find(|(k, _, _)| *k == shape) {
             e.2 += 1;
-        } else if self.reasons.len() < 16 {
+        } else if self.reasons.len() < 15 {
             self.reasons.push((shape, text, 1));
+        } else if self.reasons.len() == 15 {
+            self.reasons.push((String::new(), "other reasons".into(), 1));
+        } else {
+            self.reasons[15].2 += 1;
         }
     }
 }

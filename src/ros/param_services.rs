@@ -13,6 +13,8 @@ use std::sync::Mutex;
 use tracing::{info, warn};
 
 type Srv<Q, R> = Server<Q, R>;
+/// A thread's live-parameter slot (`solver_loop::Live`).
+type Live = Mutex<Option<(Config, NodeParams)>>;
 
 pub(crate) struct ParamServices {
     get: Srv<rcl::GetParametersRequest, rcl::GetParametersResponse>,
@@ -107,7 +109,7 @@ impl ParamServices {
 
     /// Answers pending requests; true if there were any. An accepted change goes into every
     /// slot of `live` (the solver's and the linear thread's).
-    pub(crate) fn poll(&self, params: &mut ParamSet, live: &[&Mutex<Option<(Config, NodeParams)>>]) -> bool {
+    pub(crate) fn poll(&self, params: &mut ParamSet, live: &[&Live]) -> bool {
         let mut busy = false;
         let reply = |r: Result<(), ros2_client::ros2::WriteError<()>>| {
             if let Err(e) = r {
@@ -116,14 +118,7 @@ impl ParamServices {
         };
         while let Ok(Some((id, req))) = self.get.receive_request() {
             busy = true;
-            let values = req
-                .names
-                .iter()
-                .map(|n| match (params.values.get(n), params.decls.get(n)) {
-                    (Some(v), Some(d)) => to_raw(v, d.ty),
-                    _ => ros2_client::ParameterValue::NotSet.into(),
-                })
-                .collect();
+            let values = get_values(params, &req.names);
             reply(self.get.send_response(id, rcl::GetParametersResponse { values }));
         }
         while let Ok(Some((id, req))) = self.types.receive_request() {
@@ -182,53 +177,76 @@ impl ParamServices {
                     .send_response(id, rcl::DescribeParametersResponse { values }),
             );
         }
-        let mut apply = |changes: Vec<(String, Value)>| -> Result<(), String> {
-            let (values, cfg, np) = params.try_set(&changes)?;
-            params.values = values;
-            for (k, _) in &changes {
-                info!(
-                    "parameter {k} set to {}",
-                    serde_yaml_ng::to_string(&params.values[k]).unwrap_or_default().trim()
-                );
-            }
-            for slot in live {
-                *slot.lock().unwrap_or_else(|e| e.into_inner()) = Some((cfg.clone(), np.clone()));
-            }
-            Ok(())
-        };
         while let Ok(Some((id, req))) = self.set.receive_request() {
             busy = true;
-            let results = req
-                .parameter
-                .iter()
-                .map(|p| {
-                    let r = from_raw(&p.value).and_then(|v| apply(vec![(p.name.clone(), v)]));
-                    if let Err(e) = &r {
-                        warn!("set {} refused: {e}", p.name);
-                    }
-                    set_result(r)
-                })
-                .collect();
+            let results = set_each(params, live, &req.parameter);
             reply(self.set.send_response(id, rcl::SetParametersResponse { results }));
         }
         while let Ok(Some((id, req))) = self.set_atomic.receive_request() {
             busy = true;
-            let changes: Result<Vec<(String, Value)>, String> = req
-                .parameter
-                .iter()
-                .map(|p| from_raw(&p.value).map(|v| (p.name.clone(), v)))
-                .collect();
-            let r = changes.and_then(&mut apply);
-            if let Err(e) = &r {
-                warn!("atomic set refused: {e}");
-            }
+            let result = set_atomically(params, live, &req.parameter);
             reply(
                 self.set_atomic
-                    .send_response(id, rcl::SetParametersAtomicallyResponse { result: set_result(r) }),
+                    .send_response(id, rcl::SetParametersAtomicallyResponse { result }),
             );
         }
         busy
     }
+}
+
+/// GetParameters: the value of each name as the node holds it, NOT_SET for a name it does not
+/// declare.
+fn get_values(params: &ParamSet, names: &[String]) -> Vec<raw::ParameterValue> {
+    names
+        .iter()
+        .map(|n| match (params.values.get(n), params.decls.get(n)) {
+            (Some(v), Some(d)) => to_raw(v, d.ty),
+            _ => ros2_client::ParameterValue::NotSet.into(),
+        })
+        .collect()
+}
+
+/// One set, validated as a whole: the new values into `params` and the new configuration into
+/// every slot of `live`, or, refused, nothing changed and the reason.
+fn apply(params: &mut ParamSet, live: &[&Live], changes: Vec<(String, Value)>) -> Result<(), String> {
+    let (values, cfg, np) = params.try_set(&changes)?;
+    params.values = values;
+    for (k, _) in &changes {
+        info!(
+            "parameter {k} set to {}",
+            serde_yaml_ng::to_string(&params.values[k]).unwrap_or_default().trim()
+        );
+    }
+    for slot in live {
+        *slot.lock().unwrap_or_else(|e| e.into_inner()) = Some((cfg.clone(), np.clone()));
+    }
+    Ok(())
+}
+
+/// SetParameters: each parameter on its own, in order.
+fn set_each(params: &mut ParamSet, live: &[&Live], req: &[raw::Parameter]) -> Vec<raw::SetParametersResult> {
+    req.iter()
+        .map(|p| {
+            let r = from_raw(&p.value).and_then(|v| apply(params, live, vec![(p.name.clone(), v)]));
+            if let Err(e) = &r {
+                warn!("set {} refused: {e}", p.name);
+            }
+            set_result(r)
+        })
+        .collect()
+}
+
+/// SetParametersAtomically: all of them or none.
+fn set_atomically(params: &mut ParamSet, live: &[&Live], req: &[raw::Parameter]) -> raw::SetParametersResult {
+    let r = req
+        .iter()
+        .map(|p| from_raw(&p.value).map(|v| (p.name.clone(), v)))
+        .collect::<Result<Vec<_>, String>>()
+        .and_then(|changes| apply(params, live, changes));
+    if let Err(e) = &r {
+        warn!("atomic set refused: {e}");
+    }
+    set_result(r)
 }
 
 #[cfg(test)]
@@ -276,3 +294,7 @@ mod tests {
         assert!(set_result(Ok(())).successful);
     }
 }
+
+#[cfg(test)]
+#[path = "param_services_proptests.rs"]
+mod proptests;

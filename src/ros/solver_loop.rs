@@ -25,6 +25,9 @@ use tracing::{error, info, warn};
 pub(crate) type Live = Mutex<Option<(Config, NodeParams)>>;
 
 /// A case at rest in equilibrium with body force `kin` (the interfaces normal to g − a_O).
+/// A body force too steep for the liquid to lie under at rest (its surface would uncover the
+/// bottom; a legal acceleration of 0.7 g does it in the node's test tank) gets the steepest
+/// tilt, in tenths of it, that the case can be built with: not in equilibrium, but running.
 pub fn rest_case(cfg: &Config, kin: &Kinematics, keep_initial: bool) -> Result<Case, String> {
     let mut c = cfg.clone();
     let f = [kin.g[0] - kin.a_o[0], kin.g[1] - kin.a_o[1]];
@@ -33,16 +36,22 @@ pub fn rest_case(cfg: &Config, kin: &Kinematics, keep_initial: bool) -> Result<C
     } else {
         0.0
     };
-    c.motion = MotionConfig {
-        gravity: cfg.motion.gravity,
-        tilt_deg: tilt,
-        ..Default::default()
-    };
     if !keep_initial {
         c.initial.mode = 0;
         c.initial.amplitude = 0.0;
     }
-    Case::new(&c)
+    let mut k = 10;
+    loop {
+        c.motion = MotionConfig {
+            gravity: cfg.motion.gravity,
+            tilt_deg: tilt * k as f64 / 10.0,
+            ..Default::default()
+        };
+        match Case::new(&c) {
+            Err(_) if k > 0 && tilt != 0.0 => k -= 1,
+            r => return r,
+        }
+    }
 }
 
 /// Where the kinematics come from.
@@ -540,3 +549,7 @@ impl SolverLoop {
 #[cfg(test)]
 #[path = "solver_loop_tests.rs"]
 mod tests;
+
+#[cfg(test)]
+#[path = "input_path_proptests.rs"]
+mod input_path_proptests;
