@@ -94,11 +94,17 @@ impl History {
         if t > *last + EPS {
             return Lookup::Later;
         }
+        // clamp first: with one entry, a t just below it (within EPS) is that entry
+        let t = t.max(*first);
         if t >= *last {
             return Lookup::Found(lv.clone());
         }
-        let t = t.max(*first);
-        let k = self.entries.partition_point(|(s, _)| *s <= t);
+        // first <= t < last, so 1 <= k <= len − 1; clamped all the same (stamps out of order
+        // must not take the solver thread down)
+        let k = self
+            .entries
+            .partition_point(|(s, _)| *s <= t)
+            .clamp(1, self.entries.len() - 1);
         let ((ta, a), (tb, b)) = (&self.entries[k - 1], &self.entries[k]);
         let s = (t - ta) / (tb - ta);
         Lookup::Found(a.iter().zip(b).map(|(x, y)| x + s * (y - x)).collect())
@@ -208,6 +214,17 @@ impl Compare {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Regression: one entry and a stamp just below it (within the 1e-6 s slack) indexed past
+    /// the end and took the solver thread down (seen after `linear.enabled` off and on).
+    #[test]
+    fn a_single_entry_answers_a_stamp_just_below_it() {
+        let mut h = History::new(true);
+        h.push(2.0, vec![1.0, 2.0]);
+        assert_eq!(h.at(0, 2.0 - 1e-7), Lookup::Found(vec![1.0, 2.0]));
+        assert_eq!(h.at(0, 2.0 + 1e-7), Lookup::Found(vec![1.0, 2.0]));
+        assert_eq!(h.at(0, 1.99), Lookup::Gone);
+    }
 
     #[test]
     fn the_history_interpolates_by_stamp_and_knows_what_is_not_there_yet() {

@@ -225,7 +225,7 @@ def test_linear_parameters_are_described_and_live(rclpy_context, node_process):
         assert set_("linear.enabled", ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=False)).successful
         peer.spin_until(lambda: False, 0.3)
         n, nd = len(peer.lin_heights), len(peer.diags)
-        assert peer.spin_until(lambda: len(peer.diags) >= nd + 2, 10)
+        assert peer.spin_until(lambda: len(peer.diags) >= nd + 2, 10), node_log(proc)
         assert len(peer.lin_heights) == n
         assert peer.linear_status().message == "off (linear.enabled false)"
         assert set_("linear.enabled", ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=True)).successful
