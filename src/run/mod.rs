@@ -211,19 +211,24 @@ fn num(v: f64) -> serde_json::Value {
     }
 }
 
-/// Writes the run's files into `dir` (created if needed).
-pub fn write_outputs(dir: &Path, s: &Series, case: &Case) -> std::io::Result<()> {
-    std::fs::create_dir_all(dir)?;
-    let mut f = std::io::BufWriter::new(std::fs::File::create(dir.join("probes.csv"))?);
-    writeln!(f, "t,{}", s.names.join(","))?;
-    for (k, t) in s.t.iter().enumerate() {
+/// A CSV of `t` and one column per entry of `cols` (header `t,<names>`), six decimals.
+fn write_columns(path: &Path, names: &str, t: &[f64], cols: &[Vec<f64>]) -> std::io::Result<()> {
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    writeln!(f, "t,{names}")?;
+    for (k, t) in t.iter().enumerate() {
         write!(f, "{t:.6}")?;
-        for c in &s.columns {
+        for c in cols {
             write!(f, ",{:.6}", c[k])?;
         }
         writeln!(f)?;
     }
-    f.flush()?;
+    f.flush()
+}
+
+/// Writes the run's files into `dir` (created if needed).
+pub fn write_outputs(dir: &Path, s: &Series, case: &Case) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    write_columns(&dir.join("probes.csv"), &s.names.join(","), &s.t, &s.columns)?;
     let mut f = std::io::BufWriter::new(std::fs::File::create(dir.join("loads.csv"))?);
     writeln!(f, "t,fx,fz,my")?;
     for l in &s.loads {
@@ -253,16 +258,8 @@ pub fn write_outputs(dir: &Path, s: &Series, case: &Case) -> std::io::Result<()>
     });
     std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
     if !s.linear.is_empty() {
-        let mut f = std::io::BufWriter::new(std::fs::File::create(dir.join("linear.csv"))?);
-        writeln!(f, "t,{},fx,fz,my", s.names.join(","))?;
-        for (k, t) in s.t.iter().enumerate() {
-            write!(f, "{t:.6}")?;
-            for c in &s.linear {
-                write!(f, ",{:.6}", c[k])?;
-            }
-            writeln!(f)?;
-        }
-        f.flush()?;
+        let header = format!("{},fx,fz,my", s.names.join(","));
+        write_columns(&dir.join("linear.csv"), &header, &s.t, &s.linear)?;
     }
     let io = |e: Box<dyn std::error::Error>| std::io::Error::other(e.to_string());
     plots::elevations(&dir.join("elevations.png"), s, &case.interface_names, &case.rest_levels).map_err(io)?;
