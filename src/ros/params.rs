@@ -150,7 +150,7 @@ fn node_description(name: &str) -> &'static str {
         "input.filter_cutoff" => "Hz, cutoff of the first-order causal low-pass applied to differentiated (and IMU) accelerations; 0 = no filter. Default 5. Range [0, 1e4]. Live.",
         "input.max_linear_acceleration" => "m/s², tank-origin accelerations beyond this are clamped (WARN). Default 50. Range [1e-3, 1e4]. Live.",
         "input.max_angular_acceleration" => "rad/s², angular accelerations beyond this are clamped (WARN). Default 50. Range [1e-3, 1e4]. Live.",
-        "input.max_gap" => "s, a larger gap between pose stamps resets the solver to rest (WARN). Default 0.5.",
+        "input.max_gap" => "s, a larger gap between pose stamps resets the solver to rest (WARN). Default 1.",
         "input.restart_threshold" => "s, a stamp further back than this is a restart (bag replayed): solver reset to rest; smaller steps back are rejected. Default 1.",
         "input.twist_tolerance" => "s, a twist or IMU sample pairs with a pose when their stamps differ by at most this; otherwise velocities come from differencing poses. Default 0.02.",
         "input.timeout" => "s (wall clock), no input for this long: the solver holds and warns. Default 1. Live.",

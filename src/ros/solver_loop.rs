@@ -25,11 +25,13 @@ use tracing::{error, info, warn};
 pub(crate) type Live = Mutex<Option<(Config, NodeParams)>>;
 
 /// A case at rest in equilibrium with body force `kin` (the interfaces normal to g − a_O).
+/// The tilt is clamped to [`max_rest_tilt_deg`], so the liquid stays inside the tank.
 pub fn rest_case(cfg: &Config, kin: &Kinematics, keep_initial: bool) -> Result<Case, String> {
     let mut c = cfg.clone();
     let f = [kin.g[0] - kin.a_o[0], kin.g[1] - kin.a_o[1]];
+    let max_tilt = max_rest_tilt_deg(cfg);
     let tilt = if f[1] < 0.0 {
-        f[0].atan2(-f[1]).to_degrees().clamp(-45.0, 45.0)
+        f[0].atan2(-f[1]).to_degrees().clamp(-max_tilt, max_tilt)
     } else {
         0.0
     };
@@ -43,6 +45,17 @@ pub fn rest_case(cfg: &Config, kin: &Kinematics, keep_initial: bool) -> Result<C
         c.initial.amplitude = 0.0;
     }
     Case::new(&c)
+}
+
+/// The largest tilt (degrees, at most 45) of a rest state whose plane free surface stays one
+/// particle spacing below the roof and above the bottom at both walls. Why: a reset in a body
+/// force tilted further (a sway acceleration of 45 m/s², soak run of 2026-12-18) was built at
+/// 45°, which put the Molin tank's liquid up to 0.28 m above its roof; the solver then diverged
+/// on the first step of every reset, 28 times in a row, each step taking 0.25 s.
+pub fn max_rest_tilt_deg(cfg: &Config) -> f64 {
+    let depth = cfg.layers.depth();
+    let room = (cfg.tank.height - depth).min(depth) - cfg.solver.dx;
+    (room.max(0.0) / (0.5 * cfg.tank.length)).atan().to_degrees().min(45.0)
 }
 
 /// Where the kinematics come from.
@@ -175,8 +188,14 @@ impl SolverLoop {
                 c.solver.t = t_solver;
                 self.meter = Some(LoadMeter::new(&c.solver));
                 self.case = Some(c);
-                // a reset on the same time line (divergence) keeps the output grid
+                // a reset on the same time line (divergence) keeps the output grid. An output
+                // time the diverged step reached within the output tolerance (1e-9 s, as in
+                // `step`) is skipped: left in place, it was approached by a step of ~1 ns whose
+                // pressure blew up, a second divergence at the same t (soak run, 2026-12-18)
                 let out_dt = 1.0 / self.cfg.run.output_rate;
+                if (self.next_out - t_solver).abs() <= 1e-9 {
+                    self.next_out += out_dt;
+                }
                 if !(self.next_out > t_solver && self.next_out <= t_solver + out_dt + 1e-9) {
                     self.next_out = t_solver + out_dt;
                 }

@@ -322,6 +322,84 @@ fn a_forced_divergence_resets_to_rest_once_and_is_counted() {
 }
 
 #[test]
+fn a_divergence_on_the_step_to_an_output_time_resets_once() {
+    let mut r = Rig::platform();
+    for k in 0..=10 {
+        r.rest_sample(k as f64 * 0.01);
+    }
+    r.settle();
+    for k in 11..=12 {
+        r.rest_sample(k as f64 * 0.01);
+    }
+    // nine steps of 2 ms toward the output time 0.12, then the step that reaches it diverges;
+    // the output time lies a rounding residue (1e-12 s) beyond where that step ends
+    for _ in 0..9 {
+        assert!(r.sl.turn(&r.input, &r.out, &r.live));
+    }
+    let t = r.sl.case.as_ref().unwrap().solver.t;
+    r.sl.next_out = t + 0.002 + 1e-12;
+    let (cfg, mut np) = (r.sl.cfg.clone(), r.sl.np.clone());
+    let moving = r.sl.case.as_ref().unwrap().solver.max_speed();
+    np.output.max_particle_speed = moving * 1e-3;
+    *r.live.lock().unwrap() = Some((cfg.clone(), np.clone()));
+    assert!(r.sl.turn(&r.input, &r.out, &r.live));
+    assert_eq!(r.sl.total_divergences, 1);
+    let t_reset = r.sl.case.as_ref().unwrap().solver.t;
+    np.output.max_particle_speed = 2.0;
+    *r.live.lock().unwrap() = Some((cfg, np));
+    for k in 13..=14 {
+        r.rest_sample(k as f64 * 0.01);
+    }
+    // the next step is a whole one (it was ~1 ns, and diverged: the solver guard, at the same t)
+    assert!(r.sl.turn(&r.input, &r.out, &r.live));
+    let dt = r.sl.case.as_ref().unwrap().solver.t - t_reset;
+    assert!((dt - 0.002).abs() < 1e-9, "step after the reset: {dt} s");
+    r.settle();
+    assert_eq!(r.sl.total_divergences, 1);
+}
+
+#[test]
+fn a_rest_state_in_a_violent_body_force_stays_inside_the_tank() {
+    // the Molin tank (liquid 0.639 m deep, roof at 0.9 m, 1.08 m long) at dx 0.04, in a sway
+    // acceleration of 45 m/s²: the body force is 78° off the vertical; the rest state's free
+    // surface may tilt only until it comes one spacing below the roof
+    let mut p = ParamSet::declare();
+    let file = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/config/molin_roll.yaml"));
+    p.apply_file(file, "slosh_node").unwrap();
+    p.set_initial("solver.dx", &Value::from(0.04)).unwrap();
+    p.set_initial("solver.dt", &Value::from(0.004)).unwrap();
+    let (cfg, _) = p.resolve().unwrap();
+    let max_tilt = max_rest_tilt_deg(&cfg);
+    let want = ((0.9f64 - 0.639 - 0.04) / 0.54).atan().to_degrees();
+    assert!((max_tilt - want).abs() < 1e-9, "{max_tilt} vs {want}");
+    let kin = Kinematics {
+        g: [0.0, -9.81],
+        a_o: [-45.0, 0.0],
+        ..Default::default()
+    };
+    let mut c = rest_case(&cfg, &kin, false).unwrap();
+    let s = &c.solver.particles;
+    assert!(
+        s.z.iter().all(|&z| z > 0.0 && z < 0.9),
+        "max z {}",
+        s.z.iter().cloned().fold(0.0, f64::max)
+    );
+    assert!(s.x.iter().all(|&x| x > 0.0 && x < 1.08));
+    // the first steps in that body force do not diverge (at 45° they did, on the first step)
+    for _ in 0..5 {
+        let st = c.solver.step(&kin, 0.004);
+        assert!(
+            !st.diverged && c.solver.max_speed() < 2.0,
+            "speed {}",
+            c.solver.max_speed()
+        );
+    }
+    // small tilts are untouched: node_test_tilt at 4°
+    let (cfg, _) = config(&[]);
+    assert!(max_rest_tilt_deg(&cfg) > 30.0);
+}
+
+#[test]
 fn prescribed_motion_on_sim_time_follows_the_clock_and_restarts_when_it_jumps_back() {
     let (cfg, np) = config(&[
         ("input.source", Value::from("prescribed")),

@@ -1,0 +1,66 @@
+"""The soak and fault run (scripts/soak.py, issue 18 item 2) in its short form: 3 minutes.
+
+Run only through scripts/netns.sh (conftest.py checks; soak.py refuses to run elsewhere too). The
+script starts the node, its pose publisher and a stuck reader as child processes in this
+namespace, on this test's ROS_DOMAIN_ID, injects the four faults compressed into the 3 minutes
+(after the RSS baseline at 90 s, the first half), and writes summary.json with each criterion, its
+measured value and its threshold (the thresholds are stated in scripts/soak_check.py). This test
+asserts every one of them. Wall time: 3.2-3.4 min (measured 2026-12-18).
+"""
+
+import json
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+MINUTES = 3.0
+EXPECTED = ["rss_growth", "lag_not_growing", "zero_lost_outputs", "bag_decodes_with_two_readers", "node_exit",
+            "fault_stall", "fault_burst", "fault_kick", "fault_stuck"]
+
+
+@pytest.fixture(scope="module")
+def soak(tmp_path_factory):
+    from conftest import next_domain_id
+
+    out = tmp_path_factory.mktemp("soak") / "run"
+    env = dict(os.environ, ROS_DOMAIN_ID=str(next_domain_id()))
+    t0 = time.monotonic()
+    # its own process group: on a timeout the script, the node and the peers it started all end
+    p = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "soak.py"), "--minutes", str(MINUTES), "--out",
+                          str(out)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)
+    try:
+        stdout, stderr = p.communicate(timeout=MINUTES * 60 + 150)
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, signal.SIGKILL)
+        stdout, stderr = p.communicate()
+    wall = time.monotonic() - t0
+    print(stdout[-6000:])
+    summary = out / "summary.json"
+    assert summary.exists(), f"rc {p.returncode}\n{stdout[-3000:]}\n{stderr[-3000:]}"
+    s = json.loads(summary.read_text())
+    s["wall_s"] = wall
+    return s
+
+
+@pytest.mark.parametrize("name", EXPECTED)
+def test_soak_criterion(soak, name):
+    c = {c["name"]: c for c in soak["criteria"]}
+    assert name in c, sorted(c)
+    print(f"{name}: {c[name]['measured']} (threshold: {c[name]['threshold']}); soak wall {soak['wall_s']:.0f} s")
+    assert c[name]["pass"], f"{name}: {c[name]['measured']} (threshold: {c[name]['threshold']})"
+
+
+def test_soak_logged_every_minute(soak):
+    assert [m["minute"] for m in soak["minutes"]] == [1, 2, 3]
+    for m in soak["minutes"]:
+        for key in ("rss_mb", "lag_mean_s", "rate_heights_hz", "lost_gaps", "divergence_resets"):
+            assert m[key] is not None, (key, m)
+    faults = {f["fault"] for f in soak["faults"]}
+    assert faults == {"stall", "burst", "kick", "stuck"}, faults
