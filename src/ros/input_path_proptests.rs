@@ -491,7 +491,8 @@ fn every_reason_is_counted_even_beyond_the_listed_ones() {
 /// in 0.6 m, accelerating at 17 m/s² along x, inside the 50 m/s² clamp: an equilibrium tilt of
 /// 60°) left the solver without a case, since `Case::new` refuses a tilted surface that uncovers
 /// the bottom: the node stopped (an error logged at every sample) until the acceleration fell.
-/// The case now starts at the steepest tenth of the tilt it can take, 0.7 × 45° here.
+/// The tilt is now clamped to [`max_rest_tilt_deg`] (31.0° here: the surface one spacing, 0.02 m, above
+/// the bottom at the wall), which builds; a case that still refused would fall back by tenths.
 #[test]
 fn a_rest_case_is_built_under_any_body_force_within_the_clamps() {
     let (cfg, _) = params(&[]).resolve().unwrap();
@@ -503,8 +504,10 @@ fn a_rest_case_is_built_under_any_body_force_within_the_clamps() {
         };
         rest_case(&cfg, &kin, true).unwrap().cfg.motion.tilt_deg
     };
-    assert!((tilt(17.0, 0.0) + 31.5).abs() < 1e-12, "{}", tilt(17.0, 0.0));
-    assert!((tilt(-17.0, 0.0) - 31.5).abs() < 1e-12);
+    let max = max_rest_tilt_deg(&cfg);
+    assert!((max - (0.18f64 / 0.3).atan().to_degrees()).abs() < 1e-12, "{max}");
+    assert!((tilt(17.0, 0.0) + max).abs() < 1e-12, "{}", tilt(17.0, 0.0));
+    assert!((tilt(-17.0, 0.0) - max).abs() < 1e-12);
     // in equilibrium where it can be: 1 m/s² gives atan(1/9.81)
     assert!((tilt(-1.0, 0.0) - (1.0f64 / 9.81).atan().to_degrees()).abs() < 1e-12);
     for ax in [-50.0, -20.0, 0.0, 20.0, 50.0] {
