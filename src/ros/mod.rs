@@ -3,12 +3,13 @@
 //!
 //! Threads: the ros2-client spinner (discovery) on its own executor thread; the I/O thread
 //! (subscriptions, parameter services, signals); the solver thread (rayon inside the step);
-//! the publisher thread; the linear thread (the modal model, fed by the I/O thread). They talk through bounded drop-oldest queues ([`Ring`]) only, so a
+//! the publisher thread; the linear thread (the modal model, fed by the I/O thread); the rosout
+//! thread. They talk through bounded drop-oldest queues ([`Ring`]) only, so a
 //! slow peer never blocks the solver. One file per thread's work: `node` (setup and wiring),
 //! `inputs`, `pairing` and `param_services` (I/O thread), `solver_loop` and `diagnostics`
 //! (solver thread), `outputs` (message building; the publisher thread), `linear` (the linear
 //! modal model's thread) and `linear_history` (its outputs by stamp, for the comparison on the
-//! solver thread), `qos`.
+//! solver thread), `rosout` (the log lines to `/rosout`; its own thread), `qos`.
 
 pub mod args;
 mod diagnostics;
@@ -22,6 +23,7 @@ mod param_services;
 pub mod params;
 mod qos;
 pub mod record_tap;
+mod rosout;
 mod solver_loop;
 
 use std::collections::VecDeque;

@@ -9,6 +9,7 @@ use super::outputs::{self, Out, Pubs};
 use super::param_services::ParamServices;
 use super::params::{NodeParams, ParamSet};
 use super::qos::tf_static_qos;
+use super::rosout::{self, Rosout};
 use super::solver_loop::{Live, SolverLoop};
 use super::{tap_msg, wall_ns, Ring, Tap, TimeBase};
 use crate::case::Case;
@@ -16,7 +17,8 @@ use crate::config::Config;
 use crate::msgs::*;
 use ros2_client::{Context, Message, MessageTypeName, Name, Node, NodeName, NodeOptions, QosProfile};
 use rustdds::Topic;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::Receiver;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use tracing::{error, info, warn};
@@ -138,17 +140,24 @@ impl Topics {
 }
 
 /// Log to stderr at `--log-level` (or `RUST_LOG`, default info), with the DDS crates quieter:
-/// their info lines are discovery chatter.
-fn logging(level: Option<&str>) {
+/// their info lines are discovery chatter; slosh's own lines also go to `/rosout` (the queue
+/// returned, for the `rosout` thread; `None` if a logger was already installed).
+fn logging(level: Option<&str>) -> Option<(Receiver<rosout::Line>, Arc<AtomicU64>)> {
+    use tracing_subscriber::layer::SubscriberExt;
+    use tracing_subscriber::util::SubscriberInitExt;
     let filter = match level {
         Some(l) => tracing_subscriber::EnvFilter::new(format!("{l},rustdds=error,ros2_client=warn")),
         None => tracing_subscriber::EnvFilter::try_from_default_env()
             .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,rustdds=error,ros2_client=warn")),
     };
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .try_init();
+    let (layer, rx, dropped) = rosout::layer();
+    tracing_subscriber::registry()
+        .with(filter)
+        .with(tracing_subscriber::fmt::layer().with_writer(std::io::stderr))
+        .with(layer)
+        .try_init()
+        .ok()
+        .map(|_| (rx, dropped))
 }
 
 /// Domain id and loopback-only setting from the environment (rcl's variables).
@@ -180,7 +189,7 @@ pub fn run(argv: Vec<String>, make_tap: TapFactory) -> Result<(), Exit> {
             "unexpected argument `{a}` (ROS arguments go after --ros-args)\n{USAGE}"
         )));
     }
-    logging(args.log_level.as_deref());
+    let log_queue = logging(args.log_level.as_deref());
     let node_name = args.node_name.clone().unwrap_or_else(|| "slosh_node".into());
     let ns = args.namespace.clone().unwrap_or_else(|| "/".into());
     let mut params = ParamSet::declare();
@@ -220,10 +229,25 @@ pub fn run(argv: Vec<String>, make_tap: TapFactory) -> Result<(), Exit> {
     let mut node = ctx
         .new_node(
             NodeName::new(&ns, &node_name).map_err(|e| format!("node name {ns} {node_name}: {e:?}"))?,
-            NodeOptions::new().enable_rosout(true).start_parameter_services(false),
+            NodeOptions::new().enable_rosout(false).start_parameter_services(false),
         )
         .map_err(|e| format!("node: {e:?}"))?;
     let fqn = node.fully_qualified_name();
+    // /rosout first: its thread publishes the lines queued since start-up
+    let log_stop = Arc::new(AtomicBool::new(false));
+    let rosout_thread = match log_queue {
+        Some((rx, dropped)) => {
+            let r = Rosout::advertise(&mut node, &ctx.get_rosout_topic(), &fqn, dropped)?;
+            let stop = log_stop.clone();
+            Some(
+                std::thread::Builder::new()
+                    .name("rosout".into())
+                    .spawn(move || r.run(&stop, &rx))
+                    .map_err(|e| e.to_string())?,
+            )
+        }
+        None => None,
+    };
     info!(
         "{fqn}: domain {domain}{}, input {}, dx {} m, {} layers",
         if localhost { " (loopback only)" } else { "" },
@@ -240,7 +264,7 @@ pub fn run(argv: Vec<String>, make_tap: TapFactory) -> Result<(), Exit> {
     let pubs = Pubs::advertise(&mut node, &resolve, &*tap)?;
     let linear_pubs = LinearPubs::advertise(&mut node, &resolve, &*tap)?;
     let tf_pub = outputs::publisher::<TFMessage>(&mut node, &resolve(topics::TF_STATIC), tf_static_qos(), &*tap)?;
-    let services = ParamServices::new(&mut node, &fqn)?;
+    let services = ParamServices::new(&mut node, &fqn, &ctx.get_parameter_events_topic())?;
 
     // ---- spinner (discovery) on its own executor thread
     let spinner = node.spinner().map_err(|e| format!("spinner: {e:?}"))?;
@@ -342,6 +366,10 @@ pub fn run(argv: Vec<String>, make_tap: TapFactory) -> Result<(), Exit> {
     // the recorder finalises here (SPEC §7)
     shutdown_hook(&*tap);
     info!("{fqn}: stopped in {:.0} ms", t_stop.elapsed().as_secs_f64() * 1e3);
+    log_stop.store(true, Ordering::Relaxed);
+    if let Some(t) = rosout_thread {
+        let _ = t.join();
+    }
     // the DDS participant is not torn down gracefully: peers notice through its lease
     std::mem::forget(node);
     std::mem::forget(ctx);

@@ -4,10 +4,12 @@
 
 use super::params::{NodeParams, PType, ParamSet};
 use super::qos::reliable_qos;
+use super::wall_ns;
 use crate::config::Config;
 use ros2_client::parameters::raw;
 use ros2_client::rcl_interfaces as rcl;
-use ros2_client::{Name, Node, Server, ServiceMapping, ServiceTypeName};
+use ros2_client::builtin_interfaces::Time;
+use ros2_client::{Name, Node, Publisher, Server, ServiceMapping, ServiceTypeName};
 use serde_yaml_ng::Value;
 use std::sync::Mutex;
 use tracing::{info, warn};
@@ -23,6 +25,9 @@ pub(crate) struct ParamServices {
     set_atomic: Srv<rcl::SetParametersRequest, rcl::SetParametersAtomicallyResponse>,
     list: Srv<rcl::ListParametersRequest, rcl::ListParametersResponse>,
     describe: Srv<rcl::DescribeParametersRequest, rcl::DescribeParametersResponse>,
+    /// `/parameter_events`: one rcl_interfaces/ParameterEvent per accepted change.
+    events: Publisher<raw::ParameterEvent>,
+    fqn: String,
 }
 
 fn to_raw(v: &Value, ty: PType) -> raw::ParameterValue {
@@ -82,9 +87,14 @@ fn set_result(r: Result<(), String>) -> raw::SetParametersResult {
 }
 
 impl ParamServices {
-    /// Creates the six services under the node's fully qualified name.
-    pub(crate) fn new(node: &mut Node, fqn: &str) -> Result<Self, String> {
+    /// Creates the six services under the node's fully qualified name, and the writer of
+    /// `events_topic` (`/parameter_events`) with rclcpp's QoS for it (reliable, volatile, depth
+    /// 1000: rmw_qos_profile_parameter_events).
+    pub(crate) fn new(node: &mut Node, fqn: &str, events_topic: &rustdds::Topic) -> Result<Self, String> {
         let qos = reliable_qos(10);
+        let events = node
+            .create_publisher(events_topic, Some(reliable_qos(1000)))
+            .map_err(|e| format!("/parameter_events: {e:?}"))?;
         macro_rules! srv {
             ($name:expr, $ty:expr) => {
                 node.create_server(
@@ -104,6 +114,8 @@ impl ParamServices {
             set_atomic: srv!("set_parameters_atomically", "SetParametersAtomically"),
             list: srv!("list_parameters", "ListParameters"),
             describe: srv!("describe_parameters", "DescribeParameters"),
+            events,
+            fqn: fqn.to_string(),
         })
     }
 
@@ -180,11 +192,20 @@ impl ParamServices {
         while let Ok(Some((id, req))) = self.set.receive_request() {
             busy = true;
             let results = set_each(params, live, &req.parameter);
+            // as rclcpp does: one event per accepted parameter, in order
+            for (p, r) in req.parameter.iter().zip(&results) {
+                if r.successful {
+                    self.publish_event(changed(params, std::slice::from_ref(p)));
+                }
+            }
             reply(self.set.send_response(id, rcl::SetParametersResponse { results }));
         }
         while let Ok(Some((id, req))) = self.set_atomic.receive_request() {
             busy = true;
             let result = set_atomically(params, live, &req.parameter);
+            if result.successful {
+                self.publish_event(changed(params, &req.parameter));
+            }
             reply(
                 self.set_atomic
                     .send_response(id, rcl::SetParametersAtomicallyResponse { result }),
@@ -192,6 +213,34 @@ impl ParamServices {
         }
         busy
     }
+
+    fn publish_event(&self, changed_parameters: Vec<raw::Parameter>) {
+        let ev = raw::ParameterEvent {
+            stamp: Time::from_nanos(wall_ns()),
+            node: self.fqn.clone(),
+            new_parameters: vec![],
+            changed_parameters,
+            deleted_parameters: vec![],
+        };
+        if let Err(e) = self.events.publish(ev) {
+            warn!("/parameter_events publish: {e:?}");
+        }
+    }
+}
+
+/// A ParameterEvent's `changed_parameters` for accepted sets: each value as the node holds it
+/// (its declared type: an integer sent for a double parameter is reported as the double).
+fn changed(params: &ParamSet, accepted: &[raw::Parameter]) -> Vec<raw::Parameter> {
+    accepted
+        .iter()
+        .filter_map(|p| {
+            let ty = params.decls.get(&p.name)?.ty;
+            Some(raw::Parameter {
+                name: p.name.clone(),
+                value: to_raw(&from_raw(&p.value).ok()?, ty),
+            })
+        })
+        .collect()
 }
 
 /// GetParameters: the value of each name as the node holds it, NOT_SET for a name it does not
@@ -252,6 +301,32 @@ fn set_atomically(params: &mut ParamSet, live: &[&Live], req: &[raw::Parameter])
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn events_report_each_accepted_value_in_its_declared_type() {
+        let params = ParamSet::declare();
+        let p = |name: &str, v: Value, ty| raw::Parameter {
+            name: name.into(),
+            value: to_raw(&v, ty),
+        };
+        let sent = [
+            p("run.output_rate", Value::from(10i64), PType::Integer),
+            p("no.such.parameter", Value::from(1.0), PType::Double),
+            p("linear.modes", Value::from(3i64), PType::Integer),
+        ];
+        let ch = changed(&params, &sent);
+        let got: Vec<_> = ch
+            .iter()
+            .map(|c| (c.name.as_str(), c.value.ptype, c.value.double_value, c.value.int_value))
+            .collect();
+        assert_eq!(
+            got,
+            [
+                ("run.output_rate", PType::Double as u8, 10.0, 0),
+                ("linear.modes", PType::Integer as u8, 0.0, 3)
+            ]
+        );
+    }
 
     #[test]
     fn values_round_trip_through_the_ros_representation() {
