@@ -53,6 +53,14 @@ enum Cmd {
         #[arg(long, value_name = "DIR")]
         record: Option<PathBuf>,
     },
+    /// Print the RIHS01 type hash (ROS 2 REP 2011) of every message type the recorder has a
+    /// definition for, one `TYPE HASH` line each, the same hashes the bags' metadata.yaml holds.
+    TypeHashes {
+        /// Also hash TYPE from a .msg FILE (`pkg/msg/Type=path`; repeatable; may be referenced
+        /// by the other types given).
+        #[arg(long = "msg", value_name = "TYPE=FILE")]
+        msgs: Vec<String>,
+    },
     /// Real-time factors of the Molin roll case (dx 0.02, 0.01, 0.005 m) and peer_sway (0.02, 0.01 m),
     /// with the configured dt scaled in proportion to dx.
     Bench {
@@ -127,6 +135,26 @@ fn modes(config: &std::path::Path, state_space: Option<&std::path::Path>, discre
     Ok(())
 }
 
+/// `slosh type-hashes`: the built-in types, then those given with `--msg`.
+fn type_hashes(msgs: &[String]) -> Result<(), String> {
+    use slosh::record::{schema, type_hash};
+    let mut extra = Vec::new();
+    for m in msgs {
+        let (name, path) = m
+            .split_once('=')
+            .ok_or_else(|| format!("--msg {m}: expected pkg/msg/Type=FILE"))?;
+        let text = std::fs::read_to_string(path).map_err(|e| format!("--msg {m}: {e}"))?;
+        extra.push((name.to_string(), text));
+    }
+    let names = schema::builtin_types()
+        .map(str::to_string)
+        .chain(extra.iter().map(|(n, _)| n.clone()));
+    for name in names {
+        println!("{name} {}", type_hash::rihs01(&name, &extra)?);
+    }
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.cmd {
@@ -135,6 +163,13 @@ fn main() -> ExitCode {
             state_space,
             discrete,
         } => match modes(&config, state_space.as_deref(), discrete) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(2)
+            }
+        },
+        Cmd::TypeHashes { msgs } => match type_hashes(&msgs) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
                 eprintln!("error: {e}");

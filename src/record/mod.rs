@@ -1,7 +1,8 @@
 //! Recording (SPEC §7): a rosbag2 bag directory holding one MCAP file (profile "ros2", schemas
 //! "ros2msg" with dependencies, message encoding "cdr", channel metadata
-//! `offered_qos_profiles`) and `metadata.yaml`, with the resolved configuration as an MCAP
-//! metadata record.
+//! `offered_qos_profiles` and `topic_type_hash`) and `metadata.yaml` (with each topic's
+//! `type_description_hash`, the REP 2011 RIHS01 hash, see [`type_hash`]), with the resolved
+//! configuration as an MCAP metadata record.
 //!
 //! Publishers hand CDR bytes to a [`RecordHandle`] (cheap to clone, never blocks): the message
 //! goes into a bounded queue drained by one writer thread, or is dropped and counted when the
@@ -26,6 +27,7 @@ pub mod offline;
 mod qos;
 pub mod rules;
 pub mod schema;
+pub mod type_hash;
 
 pub use crate::config::RecordConfig;
 pub use qos::{qos_profiles_yaml, Durability, History, Qos, Reliability};
@@ -192,6 +194,8 @@ struct Topic {
     name: String,
     type_name: String,
     qos_yaml: String,
+    /// RIHS01 type hash (REP 2011) of the schema text; empty if it could not be computed.
+    type_hash: String,
     count: u64,
     sequence: u32,
 }
@@ -348,7 +352,8 @@ impl Recorder {
 
     /// Registers a topic: `Ok(None)` when include/exclude leave it out, else its channel (schema
     /// `ros_type_name` e.g. "geometry_msgs/msg/PoseStamped" with encoding "ros2msg" and the
-    /// built-in definition text, message encoding "cdr", metadata `offered_qos_profiles`).
+    /// built-in definition text, message encoding "cdr", metadata `offered_qos_profiles` and
+    /// `topic_type_hash`, the RIHS01 hash of REP 2011, also in metadata.yaml).
     /// Registering the same topic, type and QoS twice gives the same channel.
     pub fn channel(&self, topic: &str, ros_type_name: &str, qos: &Qos) -> Result<Option<ChannelHandle>, RecordError> {
         self.channel_with_definitions(topic, ros_type_name, qos, &[])
@@ -367,6 +372,12 @@ impl Recorder {
             return Ok(None);
         }
         let text = schema::full_text(ros_type_name, extra).map_err(RecordError::UnknownType)?;
+        // the hash is advisory (rosbag2 writes "" when it has none): a definition it cannot
+        // parse still records, with a warning
+        let type_hash = type_hash::rihs01_of_full_text(ros_type_name, &text).unwrap_or_else(|e| {
+            tracing::warn!("no type hash for {ros_type_name} on {topic}: {e}");
+            String::new()
+        });
         let qos_yaml = qos_profiles_yaml(&[*qos]);
         let mut inner = self.inner.lock().map_err(|_| RecordError::WriterPanicked)?;
         let w = inner.writer.as_mut().ok_or(RecordError::Finished)?;
@@ -374,11 +385,15 @@ impl Recorder {
         let schema_id = w.add_schema(ros_type_name, "ros2msg", text.as_bytes()).map_err(&e)?;
         let mut md = BTreeMap::new();
         md.insert("offered_qos_profiles".to_string(), qos_yaml.clone());
+        // rosbag2's MCAP storage (rosbag2_storage_mcap create_topic) keeps the topic's type
+        // description hash in the channel metadata under this key, and reads it back from there
+        md.insert("topic_type_hash".to_string(), type_hash.clone());
         let id = w.add_channel(schema_id, topic, "cdr", &md).map_err(&e)?;
         inner.topics.entry(id).or_insert(Topic {
             name: topic.into(),
             type_name: ros_type_name.into(),
             qos_yaml,
+            type_hash,
             count: 0,
             sequence: 0,
         });
@@ -470,7 +485,7 @@ impl MetaWriter {
                 tm.insert("serialization_format".into(), "cdr".into());
                 // rosbag2 keeps the profiles as a YAML string inside the YAML
                 tm.insert("offered_qos_profiles".into(), t.qos_yaml.clone().into());
-                tm.insert("type_description_hash".into(), "".into());
+                tm.insert("type_description_hash".into(), t.type_hash.clone().into());
                 let mut m = Mapping::new();
                 m.insert("topic_metadata".into(), Value::Mapping(tm));
                 m.insert("message_count".into(), t.count.into());

@@ -143,6 +143,11 @@ fn round_trip_with_the_mcap_reader() {
         assert_eq!(schema.encoding, "ros2msg");
         let text = std::str::from_utf8(&schema.data).unwrap();
         assert_eq!(text, schema::full_text(&schema.name, &[]).unwrap());
+        // rosbag2's MCAP storage keeps the REP 2011 type hash in the channel metadata
+        assert_eq!(
+            c.metadata["topic_type_hash"],
+            super::type_hash::rihs01(&schema.name, &[]).unwrap()
+        );
         let qos: serde_yaml_ng::Value = serde_yaml_ng::from_str(&c.metadata["offered_qos_profiles"]).unwrap();
         let want = if c.topic == "/clock" { "reliable" } else { "best_effort" };
         assert_eq!(qos[0]["reliability"].as_str(), Some(want));
@@ -191,6 +196,11 @@ fn round_trip_with_the_mcap_reader() {
     let t0 = &info["topics_with_message_count"][0];
     assert_eq!(t0["message_count"].as_u64(), Some(500));
     assert_eq!(t0["topic_metadata"]["serialization_format"].as_str(), Some("cdr"));
+    // the installed Kilted geometry_msgs/msg/PoseStamped.json (see type_hash_tests.rs)
+    assert_eq!(
+        t0["topic_metadata"]["type_description_hash"].as_str(),
+        Some("RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8")
+    );
     assert!(
         t0["topic_metadata"]["offered_qos_profiles"].is_string(),
         "rosbag2 keeps it as a string"
