@@ -49,7 +49,7 @@ from replay import require_loopback_namespace  # noqa: E402
 
 OUT_RATE = 50.0  # Hz, run.output_rate of the case
 OUTPUT_TOPICS = ["/interface_heights", "/loads", "/linear/interface_heights", "/linear/loads"]
-MINUTE_FIELDS = ["minute", "t_s", "rss_mb", "rss_max_mb", "lag_mean_s", "lag_max_s", "rtf_median",
+MINUTE_FIELDS = ["minute", "t_s", "rss_mb", "rss_max_mb", "heap_mb", "heap_max_mb", "lag_mean_s", "lag_max_s", "rtf_median",
                  "rate_heights_hz", "rate_loads_hz", "rate_linear_heights_hz", "rate_linear_loads_hz",
                  "lost_gaps", "output_queue_dropped", "input_queue_dropped", "recorder_dropped",
                  "divergence_resets", "input_resets", "clamped", "rejected", "faults"]
@@ -233,6 +233,8 @@ def minute_summary(k, t0, t1, rx, rss, events, t_start):
     rtf = sorted(v for v in (diag_value(vals, "slosh_node: solver", "real_time_factor") for vals, _ in d)
                  if v is not None and math.isfinite(v))
     rs = [kb for t, kb, _ in rss if t0 <= t < t1 and kb]
+    # the live heap (the node's counting allocator): flat while RSS grows is allocator retention
+    heap = [v for v in (diag_value(vals, "slosh_node: solver", "heap_live_mb") for vals, _ in d) if v is not None]
 
     def rate(topic):
         r = np.frombuffer(rx.rx[topic], dtype=np.float64) if len(rx.rx[topic]) else np.zeros(0)
@@ -249,6 +251,7 @@ def minute_summary(k, t0, t1, rx, rss, events, t_start):
     return {
         "minute": k, "t_s": round(t1, 1),
         "rss_mb": round(rs[-1] / 1024, 2) if rs else None, "rss_max_mb": round(max(rs) / 1024, 2) if rs else None,
+        "heap_mb": heap[-1] if heap else None, "heap_max_mb": max(heap) if heap else None,
         "lag_mean_s": round(sum(lag) / len(lag), 4) if lag else None, "lag_max_s": max(lag) if lag else None,
         "rtf_median": rtf[len(rtf) // 2] if rtf else None,
         "rate_heights_hz": rate("/interface_heights"), "rate_loads_hz": rate("/loads"),

@@ -9,6 +9,7 @@
 
 pub mod case;
 pub mod config;
+pub mod heap;
 pub mod modes;
 pub mod motion;
 pub mod mps;

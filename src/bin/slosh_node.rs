@@ -1,9 +1,10 @@
 //! slosh_node: the ROS 2 node (README "The ROS 2 node"). Start it through scripts/netns.sh on
 //! shared machines so DDS stays on loopback.
 
-/// mimalloc: per-step work arrays are allocated from parallel tasks (README "Benchmark").
+/// mimalloc: per-step work arrays are allocated from parallel tasks (README "Benchmark");
+/// counted, for the live heap in `/diagnostics`.
 #[global_allocator]
-static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+static GLOBAL: slosh::heap::Counting<mimalloc::MiMalloc> = slosh::heap::Counting(mimalloc::MiMalloc);
 
 fn main() {
     // the recorder (SPEC §7): opened from the resolved configuration's `record:` section, it

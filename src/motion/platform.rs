@@ -300,10 +300,16 @@ impl PlatformMotion {
         self.imu = None;
     }
 
-    /// Drops samples no longer needed to interpolate at times ≥ t (keeps one before t).
+    /// Drops samples no longer needed to interpolate at times ≥ t (keeps one before t). A
+    /// history that has drained to a quarter of its capacity gives the rest back: a 5 s burst
+    /// of poses at 10 kHz grew it to 16 384 samples (2.7 MB), held for the rest of the run
+    /// (soak, 2026-12-18).
     pub fn prune_before(&mut self, t: f64) {
         while self.history.len() > 2 && self.history[1].t <= t {
             self.history.pop_front();
+        }
+        if self.history.capacity() > 4 * self.history.len().max(256) {
+            self.history.shrink_to(2 * self.history.len().max(256));
         }
     }
 

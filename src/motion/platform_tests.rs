@@ -269,3 +269,26 @@ fn bad_samples_are_rejected_clamped_or_reset() {
     assert!(k.g[1] == -9.81 && k.a_o == [0.0, 0.0] && k.alpha == 0.0);
     assert_eq!(pm.newest_time(), Some(3.0));
 }
+
+/// A burst (5 s of poses at 10 kHz, as the soak's) grows the history; once pruned back to the
+/// 100 Hz stream its capacity is given back, and what it keeps still interpolates.
+#[test]
+fn a_drained_history_gives_its_capacity_back() {
+    let mut pm = PlatformMotion::new(PlatformConfig::default());
+    let id = [0.0, 0.0, 0.0, 1.0];
+    let mut t = 0.0;
+    for _ in 0..50_000 {
+        t += 1e-4;
+        pm.push(Sample::Pose { t, p: [0.0; 3], q: id });
+    }
+    assert!(pm.history.capacity() >= 50_000);
+    for _ in 0..300 {
+        t += 0.01;
+        pm.push(Sample::Pose { t, p: [0.0; 3], q: id });
+        pm.prune_before(t - 1.0);
+    }
+    let (len, cap) = (pm.history.len(), pm.history.capacity());
+    assert!(len <= 102 && cap <= 4 * 256, "len {len}, capacity {cap}");
+    assert_eq!(pm.oldest_time().map(|o| o <= t - 1.0), Some(true));
+    assert_eq!(pm.kinematics_at(t - 0.5).a_o, [0.0, 0.0]);
+}

@@ -226,7 +226,10 @@ pub(crate) fn array(w: &Window, s: Snapshot) -> DiagnosticArray {
             kv("divergence_resets_total", s.total_divergences.to_string()),
             kv("nonfinite_outputs", w.nonfinite_outputs.to_string()),
             kv("nonfinite_outputs_total", s.total_nonfinite_outputs.to_string()),
-        ],
+        ]
+        .into_iter()
+        .chain(crate::heap::live_bytes().map(|b| kv("heap_live_mb", format!("{:.2}", b as f64 / 1048576.0))))
+        .collect(),
     };
     let mut reasons: Vec<String> = w.reasons.iter().map(|(_, r, c)| format!("{r} (x{c})")).collect();
     if s.stale {
