@@ -73,6 +73,10 @@ impl History {
         while self.entries.len() > Self::CAP || self.entries.front().is_some_and(|(t0, _)| *t0 < t - Self::SPAN_S) {
             self.entries.pop_front();
         }
+        // drained to a quarter of its capacity (a burst of input aged out): give the rest back
+        if self.entries.capacity() > 4 * self.entries.len().max(1024) {
+            self.entries.shrink_to(2 * self.entries.len().max(1024));
+        }
     }
 
     /// The outputs at stamp `t` of epoch `epoch` (the asker's count of input resets).
@@ -265,6 +269,27 @@ mod tests {
         assert_eq!(h.at(0, 9.99), Lookup::Gone);
         assert_eq!(h.at(0, 10.0), Lookup::Found(vec![1000.0]));
         assert_eq!(h.len(), 12_001);
+    }
+
+    /// A 5 s burst of 10 kHz input fills the history to its cap; once it has aged out, the
+    /// capacity goes back (soak, 2026-12-18: 2 MB of deque held for the rest of the run).
+    #[test]
+    fn a_burst_that_aged_out_gives_its_capacity_back() {
+        let mut h = History::new(true);
+        let mut t = 0.0;
+        for _ in 0..50_000 {
+            t += 1e-4;
+            h.push(t, vec![t]);
+        }
+        assert!(h.entries.capacity() >= 50_000);
+        for _ in 0..13_000 {
+            t += 0.01;
+            h.push(t, vec![t]);
+        }
+        // 120 s of 100 Hz stamps (the boundary one in or out with the summed stamps' rounding)
+        assert!((12_000..=12_001).contains(&h.len()), "{}", h.len());
+        assert!(h.entries.capacity() <= 4 * 12_001, "{}", h.entries.capacity());
+        assert!(matches!(h.at(0, t - 60.0), Lookup::Found(_)));
     }
 
     #[test]

@@ -170,7 +170,10 @@ impl Rosout {
     fn report_drops(&mut self) {
         let n = self.dropped.load(Ordering::Relaxed);
         if n > self.reported {
-            let msg = format!("{} log lines dropped: the /rosout queue ({QUEUE}) was full", n - self.reported);
+            let msg = format!(
+                "{} log lines dropped: the /rosout queue ({QUEUE}) was full",
+                n - self.reported
+            );
             self.reported = n;
             self.publish(Line {
                 stamp_ns: wall_ns(),
@@ -219,9 +222,16 @@ mod tests {
         });
         let lines: Vec<Line> = rx.try_iter().collect();
         assert_eq!(lines.len(), 2, "{lines:?}");
-        assert_eq!((lines[0].level, lines[0].msg.as_str()), (30, "set solver.dx refused: structural"));
+        assert_eq!(
+            (lines[0].level, lines[0].msg.as_str()),
+            (30, "set solver.dx refused: structural")
+        );
         assert_eq!((lines[1].level, lines[1].msg.as_str()), (20, "running n=3"));
-        assert!(lines[0].file.ends_with("rosout.rs") && lines[0].line > 0, "{:?}", lines[0]);
+        assert!(
+            lines[0].file.ends_with("rosout.rs") && lines[0].line > 0,
+            "{:?}",
+            lines[0]
+        );
         assert_eq!(lines[0].function, "slosh::ros::rosout::tests");
         assert_eq!(dropped.load(Ordering::Relaxed), 0);
     }
@@ -252,7 +262,10 @@ mod tests {
             line: 7,
         };
         let m = log_message("slosh_node", l);
-        assert_eq!((m.stamp.to_nanos(), m.level, m.line), (1_700_000_000_123_456_789, 20, 7));
+        assert_eq!(
+            (m.stamp.to_nanos(), m.level, m.line),
+            (1_700_000_000_123_456_789, 20, 7)
+        );
         assert_eq!((m.name.as_str(), m.file.as_str()), ("slosh_node", "src/ros/node.rs"));
     }
 }
