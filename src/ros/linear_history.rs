@@ -40,6 +40,10 @@ impl History {
     pub(crate) const SPAN_S: f64 = 120.0;
     /// entries kept at most (120 s of 500 Hz input).
     pub(crate) const CAP: usize = 60_000;
+    /// s, the closest stamps kept: the comparison interpolates to the MPS's output stamps (tens
+    /// of Hz), so input faster than 1 kHz adds nothing but memory (a 10 kHz burst of 5 s
+    /// filled the history to its cap, 6 MB, for the next 120 s; soak, 2026-12-18).
+    pub(crate) const MIN_SPACING_S: f64 = 1e-3;
 
     pub(crate) fn new(enabled: bool) -> Self {
         Self {
@@ -64,9 +68,14 @@ impl History {
     }
 
     /// Adds the outputs at stamp `t`; a stamp not after the newest is ignored (the time line
-    /// only goes back through [`History::restart`]).
+    /// only goes back through [`History::restart`]), and so is one within
+    /// [`History::MIN_SPACING_S`] of it.
     pub(crate) fn push(&mut self, t: f64, v: Values) {
-        if self.entries.back().is_some_and(|(last, _)| t <= *last) {
+        if self
+            .entries
+            .back()
+            .is_some_and(|(last, _)| t < *last + Self::MIN_SPACING_S)
+        {
             return;
         }
         self.entries.push_back((t, v));
@@ -271,8 +280,8 @@ mod tests {
         assert_eq!(h.len(), 12_001);
     }
 
-    /// A 5 s burst of 10 kHz input fills the history to its cap; once it has aged out, the
-    /// capacity goes back (soak, 2026-12-18: 2 MB of deque held for the rest of the run).
+    /// A 5 s burst of 10 kHz input is kept at 1 kHz; once it has aged out, the capacity goes
+    /// back (soak, 2026-12-18: 2 MB of deque held for the rest of the run).
     #[test]
     fn a_burst_that_aged_out_gives_its_capacity_back() {
         let mut h = History::new(true);
@@ -281,7 +290,8 @@ mod tests {
             t += 1e-4;
             h.push(t, vec![t]);
         }
-        assert!(h.entries.capacity() >= 50_000);
+        // kept at 1 kHz at most
+        assert!((4_500..=5_000).contains(&h.len()), "{}", h.len());
         for _ in 0..13_000 {
             t += 0.01;
             h.push(t, vec![t]);
