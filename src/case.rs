@@ -203,6 +203,44 @@ impl Case {
             DtMode::Fixed => s.dt,
         }
     }
+
+    /// The next step toward the output time `next_out` ([`step_toward`] of [`Self::next_dt`]).
+    pub fn dt_toward(&self, next_out: f64) -> f64 {
+        step_toward(self.solver.t, next_out, self.next_dt())
+    }
+}
+
+/// Relative tolerance (of a step) within which a time counts as reached.
+const TIME_TOL: f64 = 1e-6;
+
+/// The step from `t` toward the output time `next_out` with steps of at most `full`: full steps
+/// while two or more are left, then one step onto `next_out`, or two equal ones where one would
+/// overshoot it; so no step is below half of `full` unless the time left to the output is.
+///
+/// Why: a step clipped with `min(full, next_out − t)` lands one rounding short of `next_out`
+/// (an ulp of t per step: 2.3e-13 s at t ≈ 1000 s). The shortfall carried from one output
+/// interval to the next and grew until, 44 s after a start at t ≥ 1024 s, the remainder
+/// passed the old absolute tolerance (1e-9 s) and was taken as a step of 1.0e-9 s. The PPE's
+/// density source is γ/Δt² (Eq. 17), so that step diverged the solver: 38 resets of the 60-min
+/// soak (2026-12-18), every 44 s from t = 1068 s on. A small remainder of a CFL step gave a
+/// step of a fraction of Δt the same way.
+pub fn step_toward(t: f64, next_out: f64, full: f64) -> f64 {
+    let left = next_out - t;
+    if left <= TIME_TOL * full {
+        return full; // reached already (see [`reached`]): not a step toward it
+    }
+    if left >= (2.0 - TIME_TOL) * full {
+        full
+    } else if left <= (1.0 + TIME_TOL) * full {
+        left
+    } else {
+        0.5 * left
+    }
+}
+
+/// Whether `t` has reached the output time `next_out` (within [`TIME_TOL`] of the step `full`).
+pub fn reached(t: f64, next_out: f64, full: f64) -> bool {
+    t >= next_out - TIME_TOL * full
 }
 
 /// The horizontal part of the area-preserving column map of one layer: X(x) with
@@ -254,6 +292,48 @@ impl ColumnMap {
 
 #[cfg(test)]
 mod tests {
+    /// Outputs every 0.02 s with steps of 0.004 s from start times that the node reaches after
+    /// a reset (the soak's were at whole seconds from 1068 s on): no step is shorter than the
+    /// rule allows, every output time is landed on within 1e-9 s, and no
+    /// output is skipped, over 2 × 10⁵ steps (800 s). The clipped rule this replaces took a
+    /// step of 1.0e-9 s after 44.0 s from each of these starts (replayed in Python).
+    #[test]
+    fn steps_toward_outputs_never_take_a_sliver() {
+        for (t0, full, period) in [
+            (0.0, 0.004, 0.02),
+            (1068.0, 0.004, 0.02),
+            (2000.0, 0.004, 0.02),
+            (1068.0, 0.0039, 0.02),
+        ] {
+            let (mut t, mut next_out, mut outputs) = (t0, t0 + period, 0u64);
+            let (mut min_dt, mut worst_miss) = (f64::INFINITY, 0.0f64);
+            for _ in 0..200_000 {
+                let dt = super::step_toward(t, next_out, full);
+                min_dt = min_dt.min(dt);
+                t += dt;
+                if super::reached(t, next_out, full) {
+                    worst_miss = worst_miss.max((t - next_out).abs());
+                    outputs += 1;
+                    next_out += period;
+                }
+            }
+            // 0.004 s steps land on the 0.02 s grid; a 0.0039 s cap ends each interval with two
+            // steps of 0.0022 s
+            let want = if full == 0.004 {
+                full
+            } else {
+                0.5 * (period - 4.0 * full)
+            };
+            assert!(min_dt > 0.999 * want, "t0 {t0}, full {full}: smallest step {min_dt}");
+            assert!(worst_miss < 1e-9, "t0 {t0}: an output time missed by {worst_miss} s");
+            let expect = ((t - t0) / period).round() as u64;
+            assert!(
+                outputs.abs_diff(expect) <= 1,
+                "t0 {t0}: {outputs} outputs for {expect} intervals"
+            );
+        }
+    }
+
     use super::ColumnMap;
 
     /// The column map preserves area: the displaced area left of X(x) equals the rest area

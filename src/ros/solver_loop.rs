@@ -195,14 +195,13 @@ impl SolverLoop {
         match built {
             Ok(mut c) => {
                 c.solver.t = t_solver;
+                let full = c.next_dt();
                 self.meter = Some(LoadMeter::new(&c.solver));
                 self.case = Some(c);
-                // a reset on the same time line (divergence) keeps the output grid. An output
-                // time the diverged step reached within the output tolerance (1e-9 s, as in
-                // `step`) is skipped: left in place, it was approached by a step of ~1 ns whose
-                // pressure blew up, a second divergence at the same t (soak run, 2026-12-18)
+                // a reset on the same time line (divergence) keeps the output grid; an output
+                // time the diverged step reached (`case::reached`, as in `step`) is skipped
                 let out_dt = 1.0 / self.cfg.run.output_rate;
-                if (self.next_out - t_solver).abs() <= 1e-9 {
+                if crate::case::reached(t_solver, self.next_out, full) {
                     self.next_out += out_dt;
                 }
                 if !(self.next_out > t_solver && self.next_out <= t_solver + out_dt + 1e-9) {
@@ -351,7 +350,7 @@ impl SolverLoop {
         self.handle_input(msgs);
         let can_step = match (&self.case, self.target()) {
             (Some(c), Some(target)) => {
-                let dt = c.next_dt().min(self.next_out - c.solver.t).max(1e-9);
+                let dt = c.dt_toward(self.next_out);
                 (c.solver.t + dt <= target + 1e-9).then_some(dt)
             }
             _ => None,
@@ -421,7 +420,7 @@ impl SolverLoop {
             self.start_case(t_new, Some(kin), false);
             return;
         }
-        if t_new >= self.next_out - 1e-9 {
+        if crate::case::reached(t_new, self.next_out, case.next_dt()) {
             self.output(t_new, out);
         }
     }

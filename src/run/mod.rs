@@ -100,7 +100,7 @@ pub fn simulate(case: &mut Case, duration: f64, mut on_output: impl FnMut(f64, &
     next_out += out_dt;
     while case.solver.t < t_end - 1e-12 {
         // land exactly on output times so series are evenly sampled
-        let dt = case.next_dt().min(next_out - case.solver.t).max(1e-9);
+        let dt = case.dt_toward(next_out);
         let kin = case.motion.kinematics(case.solver.t);
         let st = case.solver.step(&kin, dt);
         meter.add(&st);
@@ -112,7 +112,7 @@ pub fn simulate(case: &mut Case, duration: f64, mut on_output: impl FnMut(f64, &
             s.diverged_at = Some(case.solver.t);
             break;
         }
-        if case.solver.t >= next_out - 1e-9 {
+        if crate::case::reached(case.solver.t, next_out, case.next_dt()) {
             let t_probe = std::time::Instant::now();
             sample(case, &mut s, &mut modal);
             if let Some(l) = meter.take(&case.solver) {
