@@ -221,9 +221,9 @@ const TIME_TOL: f64 = 1e-6;
 /// (an ulp of t per step: 2.3e-13 s at t ≈ 1000 s). The shortfall carried from one output
 /// interval to the next and grew until, 44 s after a start at t ≥ 1024 s, the remainder
 /// passed the old absolute tolerance (1e-9 s) and was taken as a step of 1.0e-9 s. The PPE's
-/// density source is γ/Δt² (Eq. 17), so that step diverged the solver: 38 resets of the 60-min
-/// soak (2026-12-18), every 44 s from t = 1068 s on. A small remainder of a CFL step gave a
-/// step of a fraction of Δt the same way.
+/// density source is γ/Δt² (Eq. 17), so that step diverged the solver: 36 of the 45 resets of
+/// the 60-min soak (2026-12-18), every 44 s from t = 1068 s on. A small remainder of a CFL step
+/// gave a step of a fraction of Δt the same way.
 pub fn step_toward(t: f64, next_out: f64, full: f64) -> f64 {
     let left = next_out - t;
     if left <= TIME_TOL * full {
