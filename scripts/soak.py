@@ -21,6 +21,8 @@ Faults, at logged times after the RSS baseline, each 1/5 of the remaining run ap
   stuck   a second rclpy process with a reliable keep-all /loads subscriber that is never spun,
           from its time to the end of the run; for the second half of that window the process is
           also stopped (SIGSTOP), so that not even its DDS threads acknowledge anything.
+          --stuck-at and --stuck-freeze-at move both times (tests/rclpy/test_soak_stuck.py: from
+          10 s, stopped at 320 s of 360, long enough to fill the node's writer window).
 The node is then stopped with SIGINT and its bag is read with two readers. The pass criteria and
 how the node answered each fault are computed by scripts/soak_check.py and written to
 DIR/summary.json; the exit code is 0 only if every criterion passes. What was received is kept
@@ -276,6 +278,8 @@ def run(a):
     total_s = a.minutes * 60.0
     base_s, faults = schedule(total_s)
     faults = {k: v for k, v in faults.items() if k in a.faults.split(",")}
+    if a.stuck_at is not None and "stuck" in faults:
+        faults["stuck"] = a.stuck_at
     out = pathlib.Path(a.out or ROOT / "out" / datetime.datetime.now(datetime.timezone.utc).strftime(
         "soak_%Y_%m_%d-%H_%M_%S")).resolve()
     out.mkdir(parents=True, exist_ok=False)
@@ -374,7 +378,7 @@ def run(a):
                 while rx.node.count_subscribers("/loads") < 2 and time.monotonic() < deadline:
                     rx.spin(0.05)
                 event("stuck_start", pid=stuck.proc.pid, loads_subscribers=rx.node.count_subscribers("/loads"))
-                freeze_at = t + (total_s - t) / 2
+                freeze_at = t + (total_s - t) / 2 if a.stuck_freeze_at is None else a.stuck_freeze_at
             if stuck and freeze_at is not None and t >= freeze_at:
                 # the second half: its DDS threads stopped too, so it cannot acknowledge at all
                 stuck.proc.send_signal(signal.SIGSTOP)
@@ -484,6 +488,10 @@ def main():
     ap.add_argument("--tension", action="store_true",
                     help="keep the layers' surface tension (default off: real-time headroom, see the docstring)")
     ap.add_argument("--faults", default="stall,burst,kick,stuck", help="the faults to inject (default all four)")
+    ap.add_argument("--stuck-at", type=float, default=None,
+                    help="s after the handshake the stuck reader starts (default: the schedule's, 4/5 of the way)")
+    ap.add_argument("--stuck-freeze-at", type=float, default=None,
+                    help="s after the handshake the stuck reader is SIGSTOPped (default: half its window)")
     ap.add_argument("--recheck", metavar="DIR", default=None,
                     help="redo the analysis of a finished run in DIR (its received.npz and run.json)")
     ap.add_argument("--role", choices=["conductor", "publisher", "stuck-reader"], default="conductor",

@@ -367,6 +367,8 @@ def fault_checks(rx, t_start, events, a, run_s, lost, a_msgs, nonfinite, last, n
                  for k, (w0, w1) in phases.items() if w1 > w0}
         worst = min(v for k, r in rates.items() if k != "20 s before" for v in r.values())
         outq = int(last.get(I, {}).get("output_queue_dropped_total", -1))
+        # writers the node replaced because a reader left their window full (src/ros/out_pub.rs)
+        renewals = int(last.get(I, {}).get("publisher_renewals_total", -1))
         matched = e0.get("loads_subscribers", 0)
         ok = matched >= 2 and worst >= 0.95 * 50.0 and sum(lost.values()) == 0 and outq == 0
         out.append({"fault": "stuck", "t_s": e0["t_s"], "pass": bool(ok),
@@ -374,5 +376,6 @@ def fault_checks(rx, t_start, events, a, run_s, lost, a_msgs, nonfinite, last, n
                                  "of 50 Hz at the other subscriber in both phases, none lost, "
                                  "output_queue_dropped_total 0",
                     "node_response": f"/loads subscribers seen when it started: {matched}; rates at the other "
-                                     f"subscriber (Hz): {rates}; output queue drops {outq}"})
+                                     f"subscriber (Hz): {rates}; output queue drops {outq}; "
+                                     f"writer renewals {renewals}", "renewals": renewals})
     return out

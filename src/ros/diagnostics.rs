@@ -272,6 +272,7 @@ pub(crate) fn array(w: &Window, s: Snapshot) -> DiagnosticArray {
             kv("out_of_plane_alpha_rad_s2", format!("{:.4}", oop.alpha)),
             kv("input_queue_dropped_total", s.in_dropped.to_string()),
             kv("output_queue_dropped_total", s.out_dropped.to_string()),
+            kv("publisher_renewals_total", super::out_pub::renewals_total().to_string()),
         ],
     };
     let mut status = vec![solver, input];

@@ -14,6 +14,7 @@
 use super::inputs::In;
 use super::linear_history::{LinearShared, Values};
 use super::node::topics;
+use super::out_pub::{OutPub, SharedNode};
 use super::outputs::{self, Out};
 use super::params::NodeParams;
 use super::qos::reliable_qos;
@@ -26,7 +27,6 @@ use crate::modes::{find_branch, natural_modes};
 use crate::motion::platform::{Event, PlatformMotion, Sample};
 use crate::motion::{self, Motion};
 use crate::msgs::*;
-use ros2_client::{Node, Publisher};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
@@ -418,7 +418,7 @@ impl LinearLoop {
     }
 
     /// The linear thread, until `stop`.
-    pub(crate) fn run(mut self, stop: &AtomicBool, ring: &Ring<In>, live: &Live, pubs: LinearPubs, tap: &dyn Tap) {
+    pub(crate) fn run(mut self, stop: &AtomicBool, ring: &Ring<In>, live: &Live, mut pubs: LinearPubs, tap: &dyn Tap) {
         let mut out = vec![];
         while !stop.load(Ordering::Relaxed) {
             if let Some((c, n)) = live.lock().unwrap_or_else(|e| e.into_inner()).take() {
@@ -437,28 +437,32 @@ impl LinearLoop {
 /// The two linear publishers; they live on the linear thread, so a slow reliable reader holds
 /// only it.
 pub(crate) struct LinearPubs {
-    heights: (Publisher<InterfaceHeights>, String),
-    loads: (Publisher<WrenchStamped>, String),
+    heights: OutPub<InterfaceHeights>,
+    loads: OutPub<WrenchStamped>,
 }
 
 impl LinearPubs {
     /// Creates `linear/interface_heights` and `linear/loads` with the QoS of the MPS topics.
-    pub(crate) fn advertise(node: &mut Node, resolve: &dyn Fn(&str) -> String, tap: &dyn Tap) -> Result<Self, String> {
+    pub(crate) fn advertise(
+        node: &SharedNode,
+        resolve: &dyn Fn(&str) -> String,
+        tap: &dyn Tap,
+    ) -> Result<Self, String> {
         Ok(Self {
-            heights: outputs::publisher(node, &resolve(topics::LINEAR_HEIGHTS), reliable_qos(10), tap)?,
-            loads: outputs::publisher(node, &resolve(topics::LINEAR_LOADS), reliable_qos(10), tap)?,
+            heights: OutPub::advertise(node, &resolve(topics::LINEAR_HEIGHTS), reliable_qos(10), tap)?,
+            loads: OutPub::advertise(node, &resolve(topics::LINEAR_LOADS), reliable_qos(10), tap)?,
         })
     }
 
-    fn send(&self, o: Out, tap: &dyn Tap) {
+    fn send(&mut self, o: Out, tap: &dyn Tap) {
         match o {
             Out::Heights(m) => {
                 let s = m.header.stamp;
-                outputs::send(&self.heights, m, &s, tap)
+                self.heights.send(m, &s, tap)
             }
             Out::Loads(m) => {
                 let s = m.header.stamp;
-                outputs::send(&self.loads, m, &s, tap)
+                self.loads.send(m, &s, tap)
             }
             Out::Cloud(_) | Out::Diag(_) => {}
         }

@@ -7,7 +7,8 @@
 //! thread. They talk through bounded drop-oldest queues ([`Ring`]) only, so a
 //! slow peer never blocks the solver. One file per thread's work: `node` (setup and wiring),
 //! `inputs`, `pairing` and `param_services` (I/O thread), `solver_loop` and `diagnostics`
-//! (solver thread), `outputs` (message building; the publisher thread), `linear` (the linear
+//! (solver thread), `outputs` (message building; the publisher thread), `out_pub` (a reliable
+//! output writer that one stuck subscriber cannot throttle), `linear` (the linear
 //! modal model's thread) and `linear_history` (its outputs by stamp, for the comparison on the
 //! solver thread), `rosout` (the log lines to `/rosout`; its own thread), `qos`.
 
@@ -17,6 +18,7 @@ mod inputs;
 mod linear;
 mod linear_history;
 pub mod node;
+mod out_pub;
 mod outputs;
 mod pairing;
 mod param_services;

@@ -5,6 +5,7 @@
 use super::args::RosArgs;
 use super::inputs::{In, Inputs};
 use super::linear::{LinearLoop, LinearPubs};
+use super::out_pub::SharedNode;
 use super::outputs::{self, Out, Pubs};
 use super::param_services::ParamServices;
 use super::params::{NodeParams, ParamSet};
@@ -261,13 +262,20 @@ pub fn run(argv: Vec<String>, make_tap: TapFactory) -> Result<(), Exit> {
     // ---- subscriptions, publishers, parameter services (our own: ros2-client's describe has
     // no descriptions)
     let mut inputs = Inputs::subscribe(&mut node, &resolve, &np, &*tap)?;
-    let pubs = Pubs::advertise(&mut node, &resolve, &*tap)?;
-    let linear_pubs = LinearPubs::advertise(&mut node, &resolve, &*tap)?;
-    let tf_pub = outputs::publisher::<TFMessage>(&mut node, &resolve(topics::TF_STATIC), tf_static_qos(), &*tap)?;
-    let services = ParamServices::new(&mut node, &fqn, &ctx.get_parameter_events_topic())?;
+    // from here the node is shared: the publisher and linear threads may create a new writer
+    // for an output topic that a stuck reader holds (`out_pub::OutPub`)
+    let node: SharedNode = Arc::new(Mutex::new(node));
+    let pubs = Pubs::advertise(&node, &resolve, &*tap)?;
+    let linear_pubs = LinearPubs::advertise(&node, &resolve, &*tap)?;
+    let (tf_pub, services, spinner) = {
+        let mut n = node.lock().map_err(|_| "node lock poisoned".to_string())?;
+        let tf_pub = outputs::publisher::<TFMessage>(&mut n, &resolve(topics::TF_STATIC), tf_static_qos(), &*tap)?;
+        let services = ParamServices::new(&mut n, &fqn, &ctx.get_parameter_events_topic())?;
+        let spinner = n.spinner().map_err(|e| format!("spinner: {e:?}"))?;
+        (tf_pub, services, spinner)
+    };
 
     // ---- spinner (discovery) on its own executor thread
-    let spinner = node.spinner().map_err(|e| format!("spinner: {e:?}"))?;
     std::thread::Builder::new()
         .name("ros-spinner".into())
         .spawn(move || {

@@ -3,9 +3,10 @@
 //! and its tests need no participant.
 
 use super::node::topic;
+use super::out_pub::{OutPub, SharedNode};
 use super::params::NodeParams;
 use super::qos::reliable_qos;
-use super::{tap_msg, wall_ns, Ring, Tap};
+use super::{Ring, Tap};
 use crate::case::Case;
 use crate::config::ProbesConfig;
 use crate::motion;
@@ -138,15 +139,17 @@ pub(crate) fn tf_static(np: &NodeParams, stamp: Time) -> TFMessage {
 }
 
 /// The four periodic publishers with their resolved topic names. They live on the publisher
-/// thread, so a reliable reader that is slow to acknowledge holds only that thread.
+/// thread, so a reliable reader that is slow to acknowledge holds only that thread, and one
+/// that stops acknowledging gets a new writer (`OutPub`) instead of throttling the others.
 pub(crate) struct Pubs {
-    heights: (Publisher<InterfaceHeights>, String),
-    loads: (Publisher<WrenchStamped>, String),
-    cloud: (Publisher<PointCloud2>, String),
-    diag: (Publisher<DiagnosticArray>, String),
+    heights: OutPub<InterfaceHeights>,
+    loads: OutPub<WrenchStamped>,
+    cloud: OutPub<PointCloud2>,
+    diag: OutPub<DiagnosticArray>,
 }
 
-/// A publisher on the absolute topic `name`, declared to the tap.
+/// A publisher on the absolute topic `name`, declared to the tap (for the one-off `/tf_static`;
+/// the periodic outputs use `OutPub`).
 pub(crate) fn publisher<M: Message + RosType>(
     node: &mut Node,
     name: &str,
@@ -161,50 +164,45 @@ pub(crate) fn publisher<M: Message + RosType>(
     ))
 }
 
-/// Taps and publishes one message (stamp = its header's).
-pub(crate) fn send<M: Message + RosType>(p: &(Publisher<M>, String), m: M, stamp: &Time, tap: &dyn Tap) {
-    tap_msg(tap, &p.1, &m, wall_ns(), stamp.to_nanos());
-    if p.0.publish(m).is_err() {
-        // a reliable reader that did not acknowledge in time: this sample is dropped
-        tracing::debug!("publish on {} timed out", p.1);
-    }
-}
-
 impl Pubs {
     /// Creates the publishers of heights, loads, particles and diagnostics, in that order
     /// (the order the recorder declares its channels), on the names `resolve` gives.
-    pub(crate) fn advertise(node: &mut Node, resolve: &dyn Fn(&str) -> String, tap: &dyn Tap) -> Result<Self, String> {
+    pub(crate) fn advertise(
+        node: &SharedNode,
+        resolve: &dyn Fn(&str) -> String,
+        tap: &dyn Tap,
+    ) -> Result<Self, String> {
         use super::node::topics;
         Ok(Pubs {
-            heights: publisher(node, &resolve(topics::HEIGHTS), reliable_qos(10), tap)?,
-            loads: publisher(node, &resolve(topics::LOADS), reliable_qos(10), tap)?,
-            cloud: publisher(node, &resolve(topics::CLOUD), reliable_qos(2), tap)?,
-            diag: publisher(node, &resolve(topics::DIAGNOSTICS), reliable_qos(10), tap)?,
+            heights: OutPub::advertise(node, &resolve(topics::HEIGHTS), reliable_qos(10), tap)?,
+            loads: OutPub::advertise(node, &resolve(topics::LOADS), reliable_qos(10), tap)?,
+            cloud: OutPub::advertise(node, &resolve(topics::CLOUD), reliable_qos(2), tap)?,
+            diag: OutPub::advertise(node, &resolve(topics::DIAGNOSTICS), reliable_qos(10), tap)?,
         })
     }
 
     /// The publisher thread: drains the output queue, taps and publishes each message, until
     /// `stop` is set (the batch in hand is still sent).
-    pub(crate) fn run(self, stop: &AtomicBool, ring: &Ring<Out>, tap: &dyn Tap) {
+    pub(crate) fn run(mut self, stop: &AtomicBool, ring: &Ring<Out>, tap: &dyn Tap) {
         loop {
             let batch = ring.wait_drain(Duration::from_millis(50));
             for o in batch {
                 match o {
                     Out::Heights(m) => {
                         let s = m.header.stamp;
-                        send(&self.heights, m, &s, tap)
+                        self.heights.send(m, &s, tap)
                     }
                     Out::Loads(m) => {
                         let s = m.header.stamp;
-                        send(&self.loads, m, &s, tap)
+                        self.loads.send(m, &s, tap)
                     }
                     Out::Cloud(m) => {
                         let s = m.header.stamp;
-                        send(&self.cloud, m, &s, tap)
+                        self.cloud.send(m, &s, tap)
                     }
                     Out::Diag(m) => {
                         let s = m.header.stamp;
-                        send(&self.diag, m, &s, tap)
+                        self.diag.send(m, &s, tap)
                     }
                 }
             }

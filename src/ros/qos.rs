@@ -10,8 +10,12 @@ pub(crate) fn sensor_qos() -> QosProfile {
     QosProfile::subscription_default().history(History::KeepLast { depth: 5 })
 }
 
-/// Publishers and services: reliable. A publish waits at most 20 ms for a slow reader, and
-/// only on the publisher thread, so a slow subscriber never holds the solver.
+/// Publishers and services: reliable, keep last `depth` (rclcpp's default profile is reliable,
+/// volatile, keep last 10), so rclpy subscribers with default QoS match. A publish waits at
+/// most 20 ms for a slow reader, and only on the publisher (or linear, rosout) thread, so a slow
+/// subscriber never holds the solver. RustDDS 0.15.1 applies the depth only while no reliable
+/// reader is matched; with one, up to 8192 unacknowledged samples are kept and a write blocks
+/// beyond that, whatever the depth. The output topics handle that in `out_pub::OutPub`.
 pub(crate) fn reliable_qos(depth: usize) -> QosProfile {
     QosProfile::publisher_default()
         .history(History::KeepLast { depth })

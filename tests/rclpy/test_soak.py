@@ -6,6 +6,10 @@ namespace, on this test's ROS_DOMAIN_ID, injects the four faults compressed into
 (after the RSS baseline at 90 s, the first half), and writes summary.json with each criterion, its
 measured value and its threshold (the thresholds are stated in scripts/soak_check.py). This test
 asserts every one of them. Wall time: 3.2-3.4 min (measured 2026-12-18).
+
+Its stuck reader comes for the last 18 s only, far too short to fill a writer's window of 8192
+unacknowledged samples (164 s at 50 Hz, after the reader's own 5000-sample history): that case,
+which lost 4165 /loads messages in the 60-minute soak, is test_soak_stuck.py's.
 """
 
 import json

@@ -1,0 +1,68 @@
+"""The stuck reader for long enough to fill the node's writer window (scripts/soak.py, 6 minutes).
+
+A reliable RustDDS writer lets at most 8192 samples go unacknowledged by its slowest reliable
+reader; its KEEP_LAST depth does not replace them (src/ros/out_pub.rs has the reading). The
+soak's stuck reader (keep-all, never spun) acknowledges until its rmw history is full and then
+nothing, so the node's /loads writer fills up about 264 s after that reader starts (measured
+2026-12-18: 5000 + 8192 samples at 50 Hz). The 3-minute soak (test_soak.py) has the reader for
+its last 18 s only and cannot get there; the 60-minute soak got there and lost 4165 /loads
+messages at the healthy subscriber. This test starts the stuck reader 10 s after the handshake,
+leaves it running but never spun until 320 s, then stops the process (SIGSTOP) until the end at
+360 s, and asserts that the healthy subscriber lost nothing and kept 95 % of 50 Hz, and that the
+node did replace its writer (otherwise the window never filled and the test proved nothing).
+Wall time: about 6.5 min. Run only through scripts/netns.sh.
+"""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from test_soak import ROOT
+
+MINUTES = 6.0
+STUCK_AT, FREEZE_AT = 10.0, 320.0
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    from conftest import next_domain_id
+
+    out = tmp_path_factory.mktemp("soak_stuck") / "run"
+    env = dict(os.environ, ROS_DOMAIN_ID=str(next_domain_id()))
+    t0 = time.monotonic()
+    p = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "soak.py"), "--minutes", str(MINUTES),
+                          "--faults", "stuck", "--stuck-at", str(STUCK_AT), "--stuck-freeze-at", str(FREEZE_AT),
+                          "--out", str(out)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)
+    try:
+        stdout, stderr = p.communicate(timeout=MINUTES * 60 + 150)
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, signal.SIGKILL)
+        stdout, stderr = p.communicate()
+    print(stdout[-6000:])
+    summary = out / "summary.json"
+    assert summary.exists(), f"rc {p.returncode}\n{stdout[-3000:]}\n{stderr[-3000:]}"
+    s = json.loads(summary.read_text())
+    s["wall_s"] = time.monotonic() - t0
+    s["node_log"] = (out / "node.log").read_text(errors="replace")
+    return s
+
+
+@pytest.mark.parametrize("name", ["zero_lost_outputs", "fault_stuck", "bag_decodes_with_two_readers", "node_exit"])
+def test_stuck_criterion(run, name):
+    c = {c["name"]: c for c in run["criteria"]}
+    assert name in c, sorted(c)
+    print(f"{name}: {c[name]['measured']} (threshold: {c[name]['threshold']}); wall {run['wall_s']:.0f} s")
+    assert c[name]["pass"], f"{name}: {c[name]['measured']} (threshold: {c[name]['threshold']})"
+
+
+def test_the_window_filled_and_the_writer_was_renewed(run):
+    stuck = next(f for f in run["faults"] if f["fault"] == "stuck")
+    print(stuck["node_response"])
+    assert stuck["renewals"] >= 1, "no writer renewal: the stuck reader never filled the window, nothing was tested"
+    assert "new writer, matched" in run["node_log"]
