@@ -4,10 +4,11 @@
 //! lets at most 8192 samples (`DEFAULT_WRITER_MAX_SAMPLES`, or `resource_limits.max_samples`)
 //! be unacknowledged by its slowest matched reliable reader. Its KEEP_LAST depth only trims
 //! while no reliable reader is matched (`WriterSendBuffer::insert_locked`); with one, the
-//! oldest unacknowledged sample is never replaced, as DDS says a KEEP_LAST writer should do.
-//! So once one reliable reader stops acknowledging (a keep-all rclpy subscriber that is never
-//! spun stops when its 5000-sample history is full; a stopped process at once), every `write`
-//! blocks for `max_blocking_time` and fails, and the sample is lost for every reader.
+//! oldest unacknowledged sample is never replaced, although DDS says a KEEP_LAST writer does
+//! so. Once one reliable reader stops acknowledging (a keep-all rclpy subscriber that is never
+//! spun stops when its history is full, 5000 samples by the timing; a stopped process at once),
+//! every `write` (`admit_blocking`, `has_room`) blocks for `max_blocking_time` and fails, and
+//! the sample is lost for every reader.
 //!
 //! What this does instead: when a write fails that way, it creates a new DDS writer for the
 //! topic, waits (at most `MATCH_WAIT`) until the new writer has matched as many readers as the
