@@ -49,7 +49,7 @@ sys.path.insert(0, str(ROOT / "tests" / "rclpy"))
 sys.path.insert(0, str(ROOT / "scripts"))
 from replay import require_loopback_namespace  # noqa: E402
 
-OUT_RATE = 50.0  # Hz, run.output_rate of the case
+OUT_RATE = 50.0  # Hz, run.output_rate of the case (--output-rate)
 OUTPUT_TOPICS = ["/interface_heights", "/loads", "/linear/interface_heights", "/linear/loads"]
 MINUTE_FIELDS = ["minute", "t_s", "rss_mb", "rss_max_mb", "heap_mb", "heap_max_mb", "lag_mean_s", "lag_max_s", "rtf_median",
                  "rate_heights_hz", "rate_loads_hz", "rate_linear_heights_hz", "rate_linear_loads_hz",
@@ -270,6 +270,8 @@ def minute_summary(k, t0, t1, rx, rss, events, t_start):
 
 
 def run(a):
+    global OUT_RATE
+    OUT_RATE = a.output_rate
     import rclpy
 
     # SIGTERM ends the run through the cleanup below (the node and the peers are stopped)
@@ -478,6 +480,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--minutes", type=float, default=60.0, help="soak length after the handshake (default 60)")
     ap.add_argument("--dx", type=float, default=0.04, help="particle spacing, m (default 0.04: real time on 2 cores)")
+    ap.add_argument("--output-rate", type=float, default=50.0,
+                    help="run.output_rate, Hz (default 50); at most one output per step (250 Hz at dx 0.04)")
     ap.add_argument("--out", default=None, help="output directory (default out/soak_<UTC time>; must not exist)")
     ap.add_argument("--stall-s", type=float, default=10.0)
     ap.add_argument("--burst-hz", type=float, default=10000.0)

@@ -227,7 +227,8 @@ def check(out, rx, rx_data, rss, events, minutes, shutdown, base_s, a):
         lost[topic] = sum(c for s, c in missing.items() if cut_of.get(s, 0) < cut)
         edge[topic] = sum(c for s, c in missing.items() if cut_of.get(s, 0) >= cut)
         extra[topic] = sum((got - in_bag).values())
-    gaps = {t: count_gaps(rx, t, 1.0 / 50.0) for t in ["/interface_heights", "/loads"]}
+    hz = getattr(a, "output_rate", 50.0)  # run.output_rate (soak.py --output-rate)
+    gaps = {t: count_gaps(rx, t, 1.0 / hz) for t in ["/interface_heights", "/loads"]}
     last = rx.diags[-1][2] if rx.diags else {}
     outq = int(last.get("slosh_node: input", {}).get("output_queue_dropped_total", -1))
     n_lost = sum(lost.values()) + sum(g["unexplained"] for g in gaps.values()) + max(outq, 0)
@@ -370,10 +371,11 @@ def fault_checks(rx, t_start, events, a, run_s, lost, a_msgs, nonfinite, last, n
         # writers the node replaced because a reader left their window full (src/ros/out_pub.rs)
         renewals = int(last.get(I, {}).get("publisher_renewals_total", -1))
         matched = e0.get("loads_subscribers", 0)
-        ok = matched >= 2 and worst >= 0.95 * 50.0 and sum(lost.values()) == 0 and outq == 0
+        hz = getattr(a, "output_rate", 50.0)
+        ok = matched >= 2 and worst >= 0.95 * hz and sum(lost.values()) == 0 and outq == 0
         out.append({"fault": "stuck", "t_s": e0["t_s"], "pass": bool(ok),
                     "threshold": "the stuck reader matched (2 /loads subscribers), every output topic still >= 95 % "
-                                 "of 50 Hz at the other subscriber in both phases, none lost, "
+                                 f"of {hz:g} Hz at the other subscriber in both phases, none lost, "
                                  "output_queue_dropped_total 0",
                     "node_response": f"/loads subscribers seen when it started: {matched}; rates at the other "
                                      f"subscriber (Hz): {rates}; output queue drops {outq}; "

@@ -10,7 +10,15 @@ messages at the healthy subscriber. This test starts the stuck reader 10 s after
 leaves it running but never spun until 320 s, then stops the process (SIGSTOP) until the end at
 360 s, and asserts that the healthy subscriber lost nothing and kept 95 % of 50 Hz, and that the
 node did replace its writer (otherwise the window never filled and the test proved nothing).
-Wall time: about 6.5 min. Run only through scripts/netns.sh.
+Wall time: about 6.5 min, so it is left out of the README's test command (CI must stay well under
+30 min on 2 cores) and runs with SLOSH_LONG_TESTS=1:
+
+    SLOSH_LONG_TESTS=1 scripts/netns.sh .venv/bin/python -m pytest -q tests/rclpy/test_soak_stuck.py
+
+Filling the window faster with a higher output rate (soak.py --output-rate 250: full at ~63 s) was
+tried on 2026-12-18: the renewals happened and nothing was lost, but the node at 250 outputs/s on
+a loaded 2-core machine fell behind (lag 7.7 s), so that form cannot be a test. Run only through
+scripts/netns.sh.
 """
 
 import json
@@ -21,6 +29,9 @@ import sys
 import time
 
 import pytest
+
+pytestmark = pytest.mark.skipif(os.environ.get("SLOSH_LONG_TESTS") != "1",
+                                reason="6.5 min; set SLOSH_LONG_TESTS=1 (module docstring)")
 
 from test_soak import ROOT
 
