@@ -4,6 +4,9 @@
 # as slosh's config/molin_roll.yaml and config/peer_sway.yaml. Cases are written by
 # scripts/openfoam_case.py; each runs serially (one process, no MPI) and the script prints
 # the CPU seconds (user + sys of the solver, blockMesh not counted) per simulated second.
+# Right after each OpenFOAM run it times slosh on the same case, dx and duration the same way
+# (`slosh run`, its default two threads; dt scaled with dx as `slosh bench` does; the Molin
+# case with the reference's two-period ramp), and prints the ratio slosh / OpenFOAM.
 #
 # Usage: scripts/bench_openfoam.sh [DURATION_S]
 #   DURATION_S  simulated seconds for every run (default: 10; e.g. 1 for a quick check)
@@ -11,6 +14,7 @@
 #   CASES="molin peer_sway"   which cases      DXS="0.02 0.01"   which cell sizes (m)
 #   KEEP=DIR                  keep the case directories under DIR (default: a temp dir, removed)
 #   OF_MAX_CO, OF_MAX_DT      time-step control passed to the case writer (default 0.5, 0.005)
+#   SLOSH=PATH                the slosh binary (default target/release/slosh; SLOSH= skips it)
 # Needs: `apt-get install openfoam` (the script itself never touches the network).
 set -euo pipefail
 
@@ -43,8 +47,34 @@ else
     trap 'rm -rf "$work"' EXIT
 fi
 
+slosh_bin="${SLOSH-$here/../target/release/slosh}"
+if [ -n "$slosh_bin" ] && [ ! -x "$slosh_bin" ]; then
+    echo "bench_openfoam: $slosh_bin not built (cargo build --release), or set SLOSH= to skip it" >&2
+    exit 2
+fi
+
+# slosh's config for a case at dx: solver.dt scaled with dx (as `slosh bench`), and for the
+# Molin roll the reference's ramp of two periods (openfoam_case.py, `molin`)
+slosh_config() {
+    local case="$1" dx="$2" out="$3" yaml dt0 dx0
+    case "$case" in
+        molin) yaml="$here/../config/molin_roll.yaml" ;;
+        *) yaml="$here/../config/$case.yaml" ;;
+    esac
+    dx0="$(sed -n 's/.*solver: {dx: \([0-9.e-]*\), dt: \([0-9.e-]*\)}.*/\1/p' "$yaml")"
+    dt0="$(sed -n 's/.*solver: {dx: \([0-9.e-]*\), dt: \([0-9.e-]*\)}.*/\2/p' "$yaml")"
+    local dt
+    dt="$(awk -v a="$dt0" -v b="$dx" -v c="$dx0" 'BEGIN{printf "%.6g", a * b / c}')"
+    sed "s/solver: {dx: [0-9.e-]*, dt: [0-9.e-]*}/solver: {dx: $dx, dt: $dt}/" "$yaml" > "$out"
+    if [ "$case" = molin ]; then
+        sed -i 's/^\(    motion:\)$/\1\n      ramp_time: 6.8667/' "$out"
+    fi
+    grep -q "dx: $dx, dt: $dt" "$out" || { echo "bench_openfoam: could not set dx/dt in $out" >&2; exit 1; }
+}
+
 version="$(dpkg-query -W -f='${Version}' openfoam 2> /dev/null || echo unknown)"
 rows=()
+slosh_rows=()
 for case in $cases; do
     for dx in $dxs; do
         dir="$work/${case}_dx${dx}"
@@ -66,6 +96,18 @@ for case in $cases; do
         rows+=("$(awk -v c="$case" -v s="$solver" -v dx="$dx" -v n="$((cells * nz))" -v d="$duration" \
             -v st="$steps" -v u="$user" -v y="$sys" -v w="$wall" -v ok="$status" -v last="${last:-0}" \
             'BEGIN{cpu=u+y; printf "| %s | %s | %s | %d | %s | %d | %.1f | %.2f | %.1f | %s |", c, s, dx, n, (ok=="ok"?d:last" (of "d")"), st, cpu, cpu/d, w, ok}')")
+        if [ -n "$slosh_bin" ]; then
+            echo "bench_openfoam: slosh on $case dx $dx, $duration s ..." >&2
+            slosh_config "$case" "$dx" "$dir/slosh.yaml"
+            sstatus=ok
+            { time "$slosh_bin" run "$dir/slosh.yaml" --duration "$duration" --quiet --out "$dir/slosh_out" \
+                > "$dir/log.slosh" 2>&1; } 2> "$dir/time_slosh.txt" || sstatus=FAILED
+            if grep -q '"diverged_at_s": *[0-9]' "$dir/slosh_out/summary.json" 2> /dev/null; then sstatus=DIVERGED; fi
+            read -r suser ssys swall < "$dir/time_slosh.txt"
+            slosh_rows+=("$(awk -v c="$case" -v dx="$dx" -v d="$duration" -v u="$user" -v y="$sys" \
+                -v su="$suser" -v sy="$ssys" -v sw="$swall" -v ok="$sstatus" \
+                'BEGIN{of=(u+y)/d; sl=(su+sy)/d; printf "| %s | %s | %.2f | %.2f | %.1f | %.2f | %s |", c, dx, sl, of, sw, sl/of, ok}')")
+        fi
     done
 done
 
@@ -75,3 +117,11 @@ echo
 echo "| case | solver | dx (m) | cells | simulated s | steps | CPU-s | CPU-s per simulated s | wall-s | status |"
 echo "|---|---|---|---|---|---|---|---|---|---|"
 printf '%s\n' "${rows[@]}"
+if [ ${#slosh_rows[@]} -gt 0 ]; then
+    echo
+    echo "slosh on the same cases, run right after each OpenFOAM run ($("$slosh_bin" --version 2> /dev/null || echo slosh), two threads; CPU-s = user + sys)"
+    echo
+    echo "| case | dx (m) | slosh CPU-s per simulated s | OpenFOAM CPU-s per simulated s | slosh wall-s | slosh / OpenFOAM | status |"
+    echo "|---|---|---|---|---|---|---|"
+    printf '%s\n' "${slosh_rows[@]}"
+fi
