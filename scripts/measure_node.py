@@ -7,11 +7,19 @@ rtf:     config/molin_roll.yaml with input.source:=prescribed (the README comman
          factor and mean step time from /diagnostics, after the first 3 s.
 latency: rclpy publishes a constant pose at 100 Hz stamped with the wall clock; for each
          InterfaceHeights with stamp S, latency = its receive time − the send time of the first
-         pose stamped ≥ S (the sample that let the solver reach S). Medians per run.
+         pose stamped ≥ S (the sample that let the solver reach S). Medians per run. Also the
+         loads latency = receipt time − stamp (both the wall clock), median and p90, after 3 s.
+
+--max-lag A B ...: instead, the catch-up rule (output.max_lag, README "Time") on and off: the
+         Molin roll (1 degree at 1.83 rad/s about the bottom centre) at dx 0.02 from 100 Hz
+         wall-clock poses, one run per value per round (--runs rounds, values interleaved so
+         they share the machine's load), with the loads latency, the largest /diagnostics
+         lag_s after 3 s, and the skips the node reported (lag_skips_total, lag_skipped_total_s).
 """
 
 import argparse
 import bisect
+import math
 import os
 import pathlib
 import signal
@@ -25,7 +33,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, WrenchStamped
 from slosh_msgs.msg import InterfaceHeights
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -38,7 +46,8 @@ def stamp_s(s):
     return s.sec + s.nanosec * 1e-9
 
 
-def run_once(domain, config, extra, seconds, publish_poses):
+def run_once(domain, config, extra, seconds, publish_poses, roll=None):
+    """`roll(t)`: the pose's rotation (rad) about the section normal, t from the first pose."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
     log = open(f"/tmp/slosh_measure_{domain}.log", "w")
     proc = subprocess.Popen([str(BINARY), "--ros-args", "--params-file", str(config), *extra],
@@ -48,11 +57,12 @@ def run_once(domain, config, extra, seconds, publish_poses):
     node = rclpy.create_node("slosh_measure", context=ctx)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
-    heights, diags, sent = [], [], []
+    heights, diags, sent, loads = [], [], [], []
+    node.create_subscription(WrenchStamped, "/loads", lambda m: loads.append((m, time.time())), RELIABLE)
     node.create_subscription(InterfaceHeights, "/interface_heights", lambda m: heights.append((m, time.monotonic())), RELIABLE)
     node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: diags.append((m, time.monotonic())), RELIABLE)
     pub = node.create_publisher(PoseStamped, "/platform/pose", SENSOR)
-    t_start = time.monotonic()
+    t_start, wall_start = time.monotonic(), time.time()
     next_pub = t_start
     try:
         while time.monotonic() - t_start < seconds:
@@ -60,7 +70,11 @@ def run_once(domain, config, extra, seconds, publish_poses):
             if publish_poses and now >= next_pub:
                 p = PoseStamped()
                 p.header.stamp = node.get_clock().now().to_msg()
-                p.pose.orientation.w = 1.0
+                if roll is None:
+                    p.pose.orientation.w = 1.0
+                else:
+                    th = roll(now - t_start)
+                    p.pose.orientation.y, p.pose.orientation.w = math.sin(th / 2), math.cos(th / 2)
                 pub.publish(p)
                 sent.append((stamp_s(p.header.stamp), time.monotonic()))
                 next_pub = now + 0.01
@@ -80,6 +94,15 @@ def run_once(domain, config, extra, seconds, publish_poses):
         out["step_ms"] = statistics.median(vals("step_time_mean_ms"))
         out["lag_s"] = max(vals("lag_s"))
         out["resets"] = sum(vals("divergence_resets"))
+        if vals("lag_skips_total"):
+            out["skips"] = max(vals("lag_skips_total"))
+            out["skipped_s"] = max(vals("lag_skipped_total_s"))
+    late = [rx - stamp_s(m.header.stamp) for m, rx in loads if rx > wall_start + 3.0]
+    if publish_poses and late:
+        late.sort()
+        out["loads_latency_ms_median"] = 1e3 * statistics.median(late)
+        out["loads_latency_ms_p90"] = 1e3 * late[int(0.9 * len(late))]
+        out["loads_n"] = len(late)
     if publish_poses and heights:
         st = [s for s, _ in sent]
         lat = []
@@ -102,9 +125,13 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--seconds", type=float, default=15.0)
+    ap.add_argument("--max-lag", type=float, nargs="*", default=None,
+                    help="output.max_lag values (s) to compare on the Molin roll from poses (0 = off)")
     a = ap.parse_args()
     domain = 60
     print("load average:", os.getloadavg())
+    if a.max_lag:
+        return compare_max_lag(a, domain)
     for label, cfg, extra, poses in [
         ("rtf molin_roll dx 0.02 prescribed", ROOT / "config/molin_roll.yaml", ["-p", "input.source:=prescribed"], False),
         ("latency node_test_tilt (300 particles) pose input", ROOT / "config/node_test_tilt.yaml", [], True),
@@ -118,6 +145,25 @@ def main():
         for key in sorted({k for r in res for k in r}):
             xs = [r[key] for r in res if key in r]
             print(f"  {label}: median {key} = {statistics.median(xs):.4g} over {len(xs)} runs")
+    print("load average:", os.getloadavg())
+
+
+def compare_max_lag(a, domain):
+    molin = ROOT / "config/molin_roll.yaml"
+    roll = lambda t: math.radians(1.0) * math.sin(1.83 * t)  # noqa: E731
+    res = {v: [] for v in a.max_lag}
+    for _ in range(a.runs):
+        for v in a.max_lag:
+            extra = ["-p", "input.source:=pose_twist", "-p", "mount.xyz:=[-0.54,0.0,0.0]", "-p", f"output.max_lag:={v}",
+                     "-p", "record.enabled:=false"]
+            res[v].append(run_once(domain, molin, extra, a.seconds, True, roll))
+            domain += 1
+            print(f"molin_roll dx 0.02 roll poses, output.max_lag {v}:", res[v][-1], "load average:", os.getloadavg(),
+                  flush=True)
+    for v, rs in res.items():
+        for key in sorted({k for r in rs for k in r}):
+            xs = [r[key] for r in rs if key in r]
+            print(f"  output.max_lag {v}: median {key} = {statistics.median(xs):.4g} over {len(xs)} runs")
     print("load average:", os.getloadavg())
 
 

@@ -19,8 +19,8 @@ Thresholds (stated; never loosened to get green):
   largest lag and the time spent above 0.5 s.
 - Zero lost outputs on the reliable topics (heights, loads, linear heights, linear loads): none
   in the node's bag that the subscriber did not receive (before the shutdown cut), no gap in the
-  MPS outputs' 20 ms stamp grid that a reset does not explain (a /diagnostics reset or divergence
-  within 3 s), and output_queue_dropped_total = 0.
+  MPS outputs' 20 ms stamp grid that a reset does not explain (a /diagnostics reset, divergence or
+  skip ahead of the catch-up rule, lag_skips, within 3 s), and output_queue_dropped_total = 0.
 - The bag: the mcap reader (mcap-ros2-support decoder) and rosbags both decode every message,
   their per-topic counts equal each other and metadata.yaml, and every output the subscriber
   received is in the bag.
@@ -87,11 +87,13 @@ def read_rosbags(bag):
 
 
 def reset_times(rx):
-    """Receive times of the /diagnostics that report an input reset or a divergence reset."""
+    """Receive times of the /diagnostics that report an input reset, a divergence reset or a skip
+    ahead to the newest input (output.max_lag: the skipped interval has no outputs, by design)."""
     out = []
     for r, _, vals, _ in rx.diags:
         n = int(vals.get("slosh_node: input", {}).get("resets", 0) or 0)
         n += int(vals.get("slosh_node: solver", {}).get("divergence_resets", 0) or 0)
+        n += int(vals.get("slosh_node: solver", {}).get("lag_skips", 0) or 0)
         if n:
             out.append(r)
     return np.array(out)

@@ -2,6 +2,7 @@
 //! ([`Window`]) and the message built from it and a [`Snapshot`] of the loop's state. Built
 //! from plain values, so its texts and keys are testable without a solver or DDS.
 
+use super::catch_up::{stamp_text, Skips};
 use super::TapStatus;
 use crate::motion::platform::OutOfPlane;
 use crate::msgs::*;
@@ -26,6 +27,8 @@ pub(crate) struct Window {
     pub divergences: usize,
     /// loads not published because a component was not finite
     pub nonfinite_outputs: usize,
+    /// skips ahead to the newest input (`output.max_lag`)
+    pub skips: Skips,
     /// (shape, first text, count)
     pub reasons: Vec<(String, String, usize)>,
 }
@@ -71,6 +74,9 @@ pub(crate) struct Snapshot {
     pub waiting_for: String,
     pub total_divergences: usize,
     pub total_nonfinite_outputs: usize,
+    /// every skip ahead so far, and `output.max_lag`
+    pub skips_total: Skips,
+    pub max_lag: f64,
     /// wall seconds since the last input, `None` before the first
     pub input_age: Option<f64>,
     /// the input is older than `input.timeout` (or absent) where the solver needs it
@@ -179,7 +185,12 @@ const BEHIND_S: f64 = 0.5;
 /// The `/diagnostics` message: `slosh_node: solver`, `slosh_node: input`, `slosh_node: linear`
 /// with the linear thread, and `slosh_node: recording` when the tap reports.
 pub(crate) fn array(w: &Window, s: Snapshot) -> DiagnosticArray {
-    let sim_adv = if w.resets > 0 { f64::NAN } else { s.sim_now - w.sim0 };
+    // the real-time factor counts the simulated time only, not the skipped
+    let sim_adv = if w.resets > 0 {
+        f64::NAN
+    } else {
+        s.sim_now - w.sim0 - w.skips.seconds
+    };
     let rtf = sim_adv / s.wall;
     let lag = s.lag;
     let kv = |k: &str, v: String| KeyValue {
@@ -194,15 +205,25 @@ pub(crate) fn array(w: &Window, s: Snapshot) -> DiagnosticArray {
         format!("solver diverged {} time(s): reset to rest", w.divergences)
     } else if w.nonfinite_outputs > 0 {
         format!("{} non-finite load(s) not published", w.nonfinite_outputs)
+    } else if w.skips.count > 0 {
+        format!(
+            "cannot keep up: real-time factor {rtf:.2}, lag {lag:.2} s; skipped ahead to the newest input {} \
+             time(s), {:.2} s in all (output.max_lag {} s)",
+            w.skips.count, w.skips.seconds, s.max_lag
+        )
     } else if behind {
         format!("cannot keep up: real-time factor {rtf:.2}, lag {lag:.2} s")
     } else {
         "running".to_string()
     };
-    let solver_level = if !s.running || w.divergences > 0 || w.nonfinite_outputs > 0 || behind {
+    let solver_level = if !s.running || w.divergences > 0 || w.nonfinite_outputs > 0 || behind || w.skips.count > 0 {
         DiagnosticStatus::WARN
     } else {
         DiagnosticStatus::OK
+    };
+    let last_skip = match s.skips_total.last {
+        Some((a, b)) => (stamp_text(a), stamp_text(b)),
+        None => ("none".into(), "none".into()),
     };
     let solver = DiagnosticStatus {
         level: solver_level,
@@ -226,6 +247,13 @@ pub(crate) fn array(w: &Window, s: Snapshot) -> DiagnosticArray {
             kv("divergence_resets_total", s.total_divergences.to_string()),
             kv("nonfinite_outputs", w.nonfinite_outputs.to_string()),
             kv("nonfinite_outputs_total", s.total_nonfinite_outputs.to_string()),
+            kv("max_lag_s", format!("{}", s.max_lag)),
+            kv("lag_skips", w.skips.count.to_string()),
+            kv("lag_skips_total", s.skips_total.count.to_string()),
+            kv("lag_skipped_s", format!("{:.4}", w.skips.seconds)),
+            kv("lag_skipped_total_s", format!("{:.4}", s.skips_total.seconds)),
+            kv("lag_last_skip_from", last_skip.0),
+            kv("lag_last_skip_to", last_skip.1),
         ]
         .into_iter()
         .chain(crate::heap::live_bytes().map(|b| kv("heap_live_mb", format!("{:.2}", b as f64 / 1048576.0))))
@@ -326,6 +354,8 @@ mod tests {
             waiting_for: "/ns/platform/pose".into(),
             total_divergences: 0,
             total_nonfinite_outputs: 0,
+            skips_total: Skips::default(),
+            max_lag: 0.5,
             input_age: Some(0.01),
             stale: false,
             source: "pose_twist".into(),

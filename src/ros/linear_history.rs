@@ -201,6 +201,15 @@ impl Compare {
         }
     }
 
+    /// The MPS skipped ahead to the newest input (`output.max_lag`): its outputs before and
+    /// after the skip are not one trajectory, so no window spans a skip. The window starts
+    /// again; outputs still waiting for the linear thread are dropped, counted in `missed`.
+    pub(crate) fn cut(&mut self) {
+        self.missed += self.pending.len() as u64;
+        self.pending.clear();
+        self.diffs.clear();
+    }
+
     /// The rms of each component over the window (NaN where it has no finite difference) and
     /// the number of MPS outputs compared.
     pub(crate) fn rms(&self) -> (Vec<f64>, usize) {

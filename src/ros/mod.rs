@@ -6,12 +6,13 @@
 //! the publisher thread; the linear thread (the modal model, fed by the I/O thread); the rosout
 //! thread. They talk through bounded drop-oldest queues ([`Ring`]) only, so a
 //! slow peer never blocks the solver. One file per thread's work: `node` (setup and wiring),
-//! `inputs`, `pairing` and `param_services` (I/O thread), `solver_loop` and `diagnostics`
-//! (solver thread), `outputs` (message building; the publisher thread), `linear` (the linear
+//! `inputs`, `pairing` and `param_services` (I/O thread), `solver_loop`, `catch_up` and
+//! `diagnostics` (solver thread), `outputs` (message building; the publisher thread), `linear` (the linear
 //! modal model's thread) and `linear_history` (its outputs by stamp, for the comparison on the
 //! solver thread), `rosout` (the log lines to `/rosout`; its own thread), `qos`.
 
 pub mod args;
+mod catch_up;
 mod diagnostics;
 mod inputs;
 mod linear;

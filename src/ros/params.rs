@@ -80,6 +80,7 @@ pub struct OutputParams {
     pub cloud_rate: f64,
     pub diagnostics_rate: f64,
     pub max_particle_speed: f64,
+    pub max_lag: f64,
 }
 impl Default for OutputParams {
     fn default() -> Self {
@@ -87,6 +88,7 @@ impl Default for OutputParams {
             cloud_rate: 1.0,
             diagnostics_rate: 1.0,
             max_particle_speed: 2.0,
+            max_lag: 0.5,
         }
     }
 }
@@ -111,11 +113,13 @@ impl NodeParams {
             ("output.cloud_rate", self.output.cloud_rate, 0.0, 100.0),
             ("output.diagnostics_rate", self.output.diagnostics_rate, 0.01, 100.0),
             ("output.max_particle_speed", self.output.max_particle_speed, 0.0, 1e3),
+            ("output.max_lag", self.output.max_lag, 0.0, 3600.0),
         ] {
             if !(v.is_finite() && v >= lo && v <= hi) {
                 return Err(format!("parameter `{k}` = {v}: expected a number in [{lo}, {hi}]"));
             }
         }
+        super::catch_up::validate(self.output.max_lag)?;
         for (k, v) in [("mount.xyz", &self.mount.xyz), ("mount.rpy", &self.mount.rpy)] {
             if !(v.is_empty() || v.len() == 3) || v.iter().any(|x| !x.is_finite()) {
                 return Err(format!(
@@ -161,6 +165,7 @@ fn node_description(name: &str) -> &'static str {
         "output.cloud_rate" => "Hz, rate of the particle PointCloud2 on particles; 0 = off. Default 1. Range [0, 100]. Live.",
         "output.diagnostics_rate" => "Hz, rate of /diagnostics. Default 1. Range [0.01, 100].",
         "output.max_particle_speed" => "m/s, a particle faster than this counts as solver divergence: the solver is reset to rest before the outputs go wrong (sloshing speeds are cm/s to dm/s); 0 = only the solver's own guard. Default 2. Range [0, 1000]. Live.",
+        "output.max_lag" => "s, when the solver is further behind the newest input than this, it skips ahead to it: the liquid state is kept, its time line moves forward, and the skipped interval is reported in /diagnostics (lag_skips); 0 = never skip (the lag may grow). Default 0.5 (the lag at which the solver status warns). Range 0 or [0.05, 3600]. Live.",
         "use_sim_time" => "Use /clock (rosgraph_msgs/Clock) as time: the prescribed motion follows it. Default false.",
         _ => "",
     }
@@ -179,6 +184,7 @@ pub fn is_live(name: &str) -> bool {
             | "input.timeout"
             | "output.cloud_rate"
             | "output.max_particle_speed"
+            | "output.max_lag"
             | "linear.enabled"
             | "linear.modes"
             | "linear.damping"

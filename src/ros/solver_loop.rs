@@ -2,6 +2,7 @@
 //! wall clock or `/clock`) into solver steps and outputs. It talks to the other threads only
 //! through its queues and the live-parameter slot, so it runs (and is tested) without DDS.
 
+use super::catch_up::{self, Skips};
 use super::diagnostics::{self, LinearReport, Snapshot, Window};
 use super::inputs::In;
 use super::linear_history::{Compare, LinearShared, WINDOW_S};
@@ -110,6 +111,8 @@ pub(crate) struct SolverLoop {
     total_resets: usize,
     total_divergences: usize,
     total_nonfinite: usize,
+    /// every skip ahead to the newest input (`output.max_lag`, [`SolverLoop::catch_up`])
+    skips_total: Skips,
     input_topic: String,
     tap: Arc<dyn Tap>,
     /// the linear model's outputs by stamp (None: the node runs without the linear thread)
@@ -153,6 +156,7 @@ impl SolverLoop {
             total_resets: 0,
             total_divergences: 0,
             total_nonfinite: 0,
+            skips_total: Skips::default(),
             input_topic,
             tap,
             linear: None,
@@ -349,6 +353,7 @@ impl SolverLoop {
         }
         let msgs = in_ring.drain();
         self.handle_input(msgs);
+        self.catch_up();
         let can_step = match (&self.case, self.target()) {
             (Some(c), Some(target)) => {
                 let dt = c.next_dt().min(self.next_out - c.solver.t).max(1e-9);
@@ -365,6 +370,53 @@ impl SolverLoop {
             self.handle_input(wait);
             false
         }
+    }
+
+    /// The catch-up rule (`output.max_lag`, `ros::catch_up`): more than `max_lag` behind the
+    /// newest input, the solver skips ahead to it (to less than one step before it, on whole
+    /// steps). The liquid state is kept and its time moves forward, so the next step runs under
+    /// the newest input's kinematics. The output grid is kept (the next output time is the
+    /// first grid time after the new time); the load meter starts again at the new time (the
+    /// first loads after a skip average the steps since it); the comparison with the linear
+    /// model starts a new window; the platform history is pruned as at an output. Counted,
+    /// warned about (the first skip of each diagnostics period) and listed among the period's
+    /// reasons.
+    fn catch_up(&mut self) {
+        let Some(target) = self.target() else { return };
+        let Some(c) = self.case.as_mut() else { return };
+        let from = c.solver.t;
+        let Some(to) = catch_up::skip_to(self.np.output.max_lag, from, target, c.next_dt()) else {
+            return;
+        };
+        c.solver.t = to;
+        self.meter = Some(LoadMeter::new(&c.solver));
+        // the next output time: the first on the grid after `to`, with room for a whole step
+        // (not one of ~1 ns, see `start_case`)
+        let out_dt = 1.0 / self.cfg.run.output_rate;
+        if self.next_out <= to + 1e-6 {
+            self.next_out += (((to + 1e-6 - self.next_out) / out_dt).floor() + 1.0) * out_dt;
+        }
+        self.compare.cut();
+        if let Drive::Platform(pm) = &mut self.drive {
+            pm.prune_before(self.t0 + to - 1.0);
+        }
+        let (a, b) = (self.stamp(from), self.stamp(to));
+        self.win.skips.add(a, b, to - from);
+        self.skips_total.add(a, b, to - from);
+        if self.win.skips.count == 1 {
+            warn!(
+                "solver {:.3} s behind the newest input (more than output.max_lag {} s): skipped ahead from \
+                 stamp {} to {}, the liquid state kept ({} skips, {:.3} s in all; lag_skips in /diagnostics)",
+                to - from,
+                self.np.output.max_lag,
+                catch_up::stamp_text(a),
+                catch_up::stamp_text(b),
+                self.skips_total.count,
+                self.skips_total.seconds
+            );
+        }
+        self.win
+            .reason("solver behind by more than output.max_lag: skipped ahead to the newest input");
     }
 
     fn check_hold(&mut self) {
@@ -549,6 +601,8 @@ impl SolverLoop {
             },
             total_divergences: self.total_divergences,
             total_nonfinite_outputs: self.total_nonfinite,
+            skips_total: self.skips_total,
+            max_lag: self.np.output.max_lag,
             input_age: idle,
             stale,
             source: self.np.input.source.clone(),

@@ -544,3 +544,7 @@ fn mps_outputs_are_compared_with_the_linear_model_at_their_stamps() {
         .starts_with("running; rms of linear - MPS over the last 10 s"));
     assert_eq!(d.status[2].level, DiagnosticStatus::OK);
 }
+
+/// The catch-up rule (`output.max_lag`), with this file's rig.
+#[path = "catch_up_tests.rs"]
+mod catch_up_tests;

@@ -61,7 +61,9 @@ def params_file(tmp_path, bag_dir, **extra):
     p["input"] = {"source": "pose_twist"}
     # the tank athwartships (section in base_link y-z), its bottom centre on the roll axis
     p["mount"] = {"xyz": [0.0, -0.54, 0.0], "rpy": [0.0, 0.0, math.pi / 2]}
-    p["output"] = {"cloud_rate": 1.0}
+    # every sample of the bag simulated (the frequency and spectrum checks need the whole record):
+    # the catch-up rule off, as for any replay analysed afterwards (README "Time")
+    p["output"] = {"cloud_rate": 1.0, "max_lag": 0.0}
     p["record"] = {"path": str(bag_dir), "chunk_interval": CHUNK_INTERVAL}
     for k, v in extra.items():
         p.setdefault(k, {}).update(v) if isinstance(v, dict) else p.__setitem__(k, v)

@@ -1,0 +1,101 @@
+"""rclpy test of the catch-up rule that bounds slosh_node's lag (issue 15, item 4; README "Time").
+
+Run only through scripts/netns.sh (loopback-only namespace; conftest.py checks). The node runs the
+Molin roll (1 degree at 1.83 rad/s about the bottom centre) at dx 0.02, driven by platform poses at
+100 Hz stamped with the wall clock (test_linear.py's peer), `output.max_lag` at its default 0.5 s.
+On the 2-core machine this case runs at a real-time factor of 0.1-0.45, so without the rule its lag
+grows by seconds per ten seconds (README "Measured").
+
+Tolerances (stated):
+- every /diagnostics `lag_s` <= max_lag + that report's step_time_max_ms + 0.3 s: the rule is
+  applied before each step, so the lag can exceed max_lag by the input that arrives during one step,
+  plus the I/O thread's and the scheduler's delay on a loaded 2-core machine;
+- /loads latency (receipt - stamp, both the wall clock): median <= max_lag + 1.5 s. It tells a bounded
+  lag from a growing one (without the rule the median was 8-11 s over such a window, README
+  "Measured"); the rest is for DDS delivery and this peer's own scheduling, which on the loaded 2-core
+  machine took up to 1.2 s at p90 while the node's lag stayed below 0.5 s. The latency figures are
+  printed; the speed belongs to scripts/measure_node.py, not to this test;
+- when the node reports a real-time factor below 0.9 in the window, it must have skipped: the skips
+  are counted, their seconds add up, the last interval is stamped, the status WARNs with the reason.
+- loads finite, stamps increasing and on the output grid of the first pose (20 ms, to 2 us);
+  F_z within 1 % of the weight for every message (measured 0.17 %, as without skips; skipping to
+  the input's own stamp, not on whole steps, put spikes of 10-14 % there: the short step after it).
+"""
+
+import math
+import pathlib
+import sys
+
+from diagnostic_msgs.msg import DiagnosticStatus
+
+sys.path.insert(0, str(pathlib.Path(__file__).parent))
+from test_linear import MOLIN, ROLL_AMP, ROLL_W, LinearPeer, pct  # noqa: E402
+from test_node import node_log, node_process, stamp_s  # noqa: E402,F401  (node_process is a fixture)
+
+SOLVER = "slosh_node: solver"
+MAX_LAG = 0.5
+# the Molin tank's liquid: (780 * 0.333 + 1000 * 0.149 + 1300 * 0.157) kg/m^2 * 1.08 m * 1 m * g
+WEIGHT = (780 * 0.333 + 1000 * 0.149 + 1300 * 0.157) * 1.08 * 1.0 * 9.81
+
+
+def solver_values(diags):
+    """(message, level, {key: value}) of every solver status, in arrival order."""
+    out = []
+    for d in diags:
+        for s in d.status:
+            if s.name == SOLVER:
+                out.append((s.message, s.level, {kv.key: kv.value for kv in s.values}))
+    return out
+
+
+def test_the_lag_stays_bounded_and_the_skips_are_reported(rclpy_context, node_process):
+    proc = node_process("--params-file", str(MOLIN), "-p", "mount.xyz:=[-0.54,0.0,0.0]", "-p", "linear.enabled:=false")
+    peer = LinearPeer(rclpy_context, "lag_peer")
+    roll = lambda t: ROLL_AMP * math.sin(ROLL_W * t)  # noqa: E731
+    try:
+        assert peer.run_at_100hz(lambda: len(peer.mps_loads) > 0, 60, roll), node_log(proc)
+        n0, d0 = len(peer.mps_loads), len(peer.diags)
+        assert peer.run_at_100hz(lambda: len(peer.diags) >= d0 + 12, 40, roll), node_log(proc)
+        assert proc.poll() is None, node_log(proc)
+        sv = solver_values(peer.diags[d0:])
+        loads = peer.mps_loads[n0:]
+        lat = [rx - stamp_s(m.header.stamp) for rx, m in loads]
+        lags = [float(v["lag_s"]) for _, _, v in sv]
+        rtf = [float(v["real_time_factor"]) for _, _, v in sv if v["real_time_factor"].lower() != "nan"]
+        last = sv[-1][2]
+        summary = (f"{len(sv)} solver reports: lag_s max {max(lags):.3f} s, real-time factor median "
+                   f"{sorted(rtf)[len(rtf) // 2] if rtf else None}; skips {last['lag_skips_total']}, "
+                   f"{last['lag_skipped_total_s']} s, last [{last['lag_last_skip_from']}, {last['lag_last_skip_to']}]; "
+                   f"{len(loads)} loads, latency p50 {1e3 * pct(lat, 0.5):.0f} ms, p90 {1e3 * pct(lat, 0.9):.0f} ms")
+        print(summary)
+        assert last["max_lag_s"] == "0.5", summary
+        for msg, _, v in sv:
+            bound = MAX_LAG + 1e-3 * float(v["step_time_max_ms"]) + 0.3
+            assert float(v["lag_s"]) <= bound, f"lag {v['lag_s']} s > {bound:.3f} s ({msg}); {summary}"
+        assert len(loads) >= 20 and pct(lat, 0.5) <= MAX_LAG + 1.5, summary
+        # the skips: counted, their totals increasing, the last interval stamped
+        totals = [(int(v["lag_skips_total"]), float(v["lag_skipped_total_s"])) for _, _, v in sv]
+        assert all(b[0] >= a[0] and b[1] >= a[1] - 1e-4 for a, b in zip(totals, totals[1:])), totals
+        assert sum(int(v["lag_skips"]) for _, _, v in sv) == totals[-1][0] - (totals[0][0] - int(sv[0][2]["lag_skips"]))
+        if any(r < 0.9 for r in rtf):
+            assert totals[-1][0] > 0 and totals[-1][1] > 0, summary
+            a, b = float(last["lag_last_skip_from"]), float(last["lag_last_skip_to"])
+            # more than max_lag behind, less one step (skips are whole 2 ms steps) and the stamps' rounding
+            assert MAX_LAG - 0.0021 < b - a < 10.0, summary
+            skipping = [(msg, lvl) for msg, lvl, v in sv if int(v["lag_skips"]) > 0]
+            assert all(lvl == DiagnosticStatus.WARN and "skipped ahead to the newest input" in msg for msg, lvl in skipping), skipping
+            reasons = [s.message for d in peer.diags[d0:] for s in d.status if s.name == "slosh_node: input"]
+            assert any("skipped ahead to the newest input" in r for r in reasons), reasons[-3:]
+            log = pathlib.Path(proc.log_path).read_text()
+            warned = log.count("more than output.max_lag")
+            assert 1 <= warned <= len(peer.diags) + 1, f"{warned} warnings"
+        # the loads: finite, stamps increasing on the grid of the first pose, F_z near the weight
+        st = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for _, m in loads]
+        assert all(b > a for a, b in zip(st, st[1:]))
+        assert all(abs((s - st[0] + 10**7) % (2 * 10**7) - 10**7) <= 2000 for s in st), "off the 20 ms grid"
+        for _, m in loads:
+            f, t = m.wrench.force, m.wrench.torque
+            assert all(math.isfinite(x) for x in (f.x, f.y, f.z, t.x, t.y, t.z))
+            assert abs(f.z + WEIGHT) <= 0.01 * WEIGHT, f"F_z {f.z:.1f} N, weight {WEIGHT:.1f} N"
+    finally:
+        peer.close()
