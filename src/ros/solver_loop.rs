@@ -407,7 +407,7 @@ impl SolverLoop {
             warn!(
                 "solver {:.3} s behind the newest input (more than output.max_lag {} s): skipped ahead from \
                  stamp {} to {}, the liquid state kept ({} skips, {:.3} s in all; lag_skips in /diagnostics)",
-                to - from,
+                target - from,
                 self.np.output.max_lag,
                 catch_up::stamp_text(a),
                 catch_up::stamp_text(b),

@@ -17,7 +17,8 @@ Tolerances (stated):
   printed; the speed belongs to scripts/measure_node.py, not to this test;
 - when the node reports a real-time factor below 0.9 in the window, it must have skipped: the skips
   are counted, their seconds add up, the last interval is stamped, the status WARNs with the reason.
-- loads finite, stamps increasing and on the output grid of the first pose (20 ms, to 2 us);
+- loads finite, stamps increasing and on the output grid (20 ms, to 2 us) through skips, a new grid
+  only after an input reset (this peer stalled past input.max_gap once on the loaded machine);
   F_z within 1 % of the weight for every message (measured 0.17 %, as without skips; skipping to
   the input's own stamp, not on whole steps, put spikes of 10-14 % there: the short step after it).
 """
@@ -89,10 +90,16 @@ def test_the_lag_stays_bounded_and_the_skips_are_reported(rclpy_context, node_pr
             log = pathlib.Path(proc.log_path).read_text()
             warned = log.count("more than output.max_lag")
             assert 1 <= warned <= len(peer.diags) + 1, f"{warned} warnings"
-        # the loads: finite, stamps increasing on the grid of the first pose, F_z near the weight
+        # the loads: finite, stamps increasing on the output grid, F_z near the weight
         st = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for _, m in loads]
         assert all(b > a for a, b in zip(st, st[1:]))
-        assert all(abs((s - st[0] + 10**7) % (2 * 10**7) - 10**7) <= 2000 for s in st), "off the 20 ms grid"
+        # the grid holds through skips; an input reset (this peer stalled past input.max_gap on the
+        # loaded machine, seen once) starts a new time line and so a new grid
+        inputs = [{kv.key: kv.value for kv in s.values} for d in peer.diags[d0:] for s in d.status if s.name == "slosh_node: input"]
+        resets = sum(int(i["resets"]) for i in inputs)
+        off = [(k, (b - a) * 1e-9) for k, (a, b) in enumerate(zip(st, st[1:]))
+               if abs((b - a + 10**7) % (2 * 10**7) - 10**7) > 2000]
+        assert len(off) <= resets, f"off the 20 ms grid: {off[:5]} of {len(st)}; input resets {resets}; {summary}"
         for _, m in loads:
             f, t = m.wrench.force, m.wrench.torque
             assert all(math.isfinite(x) for x in (f.x, f.y, f.z, t.x, t.y, t.z))
