@@ -16,18 +16,11 @@ pub fn weight(r: f64, re: f64) -> f64 {
 
 /// Gaussian smoothing kernel of Eq. 12, `G(r) = 9/(π r_s²) exp(−9 r²/r_s²)`, truncated at r_s
 /// (where it has fallen to e⁻⁹ ≈ 1.2e-4 of its peak). It integrates to 1 over the plane.
-///
-/// The exponential is taken in single precision (relative error of G below 1e-6), an
-/// approximation measured on 2026-12-18: the tension evaluates one per pair within r_s (about
-/// 113 per particle at r_s = 6 l0) and the double-precision `exp` was 15 % of a Molin step's CPU
-/// at dx 0.02; `f32::exp` takes 17 % less CPU per simulated second there (single thread, runs
-/// interleaved). The disc curvature (`tension::tests`) reads κR = 1.102 either way, and a 10 s
-/// Molin roll's probes differ by at most 0.02 mm (fluctuation rms 7–9 mm).
 #[inline(always)]
 pub fn gauss(r2: f64, rs: f64) -> f64 {
     let rs2 = rs * rs;
     if r2 < rs2 {
-        9.0 / (std::f64::consts::PI * rs2) * ((-9.0 * r2 / rs2) as f32).exp() as f64
+        9.0 / (std::f64::consts::PI * rs2) * (-9.0 * r2 / rs2).exp()
     } else {
         0.0
     }
