@@ -194,8 +194,8 @@ impl Solver {
         }
         let g = &self.geom;
         let bounds = [-rmax, g.length + rmax, -rmax, g.height + rmax];
-        neighbours::build(&mut w.grid, &mut w.nl, &w.ax, &w.az, nf, rlist, bounds);
-        neighbours::restrict(&w.nl, &w.ax, &w.az, self.consts.re, &mut w.nls);
+        let re = self.consts.re;
+        neighbours::build_pair(&mut w.grid, &mut w.nl, &mut w.nls, &w.ax, &w.az, nf, rlist, re, bounds);
     }
 
     /// Fills ghost velocities from the fluid velocities (Eq. 20: −u for mirrors). With

@@ -167,18 +167,60 @@ pub fn build(
     });
 }
 
+/// [`build`] and [`restrict`] of its rows to `short_radius` (≤ `radius`) in one pass: the same
+/// two lists, entry for entry (the test of [`restrict`] is made on the r² the scan computes,
+/// which is the expression `restrict` uses), without reading the long rows again. Measured:
+/// `restrict` was 7 % of a peer_sway step at dx 0.01 (one thread, perf).
+#[allow(clippy::too_many_arguments)]
+pub fn build_pair(
+    grid: &mut CellGrid,
+    long: &mut NeighbourList,
+    short: &mut NeighbourList,
+    x: &[f64],
+    z: &[f64],
+    rows: usize,
+    radius: f64,
+    short_radius: f64,
+    bounds: [f64; 4],
+) {
+    grid.build(x, z, 0.5 * radius, bounds);
+    let grid = &*grid;
+    let within = short_test(short_radius);
+    let parts = par::map_ranges(rows, ROWS_PER_TASK, |lo, hi| {
+        let (mut la, mut lb) = (Rows::with_rows(hi - lo, 64), Rows::with_rows(hi - lo, 16));
+        for i in lo..hi {
+            grid.visit(x, z, i, radius, |j, r2| {
+                la.idx.push(j as u32);
+                if within(r2) {
+                    lb.idx.push(j as u32);
+                }
+            });
+            la.end_row();
+            lb.end_row();
+        }
+        (la, lb)
+    });
+    join_rows(long, rows, radius, parts.iter().map(|p| &p.0));
+    join_rows(short, rows, short_radius, parts.iter().map(|p| &p.1));
+}
+
+/// `r < radius` for r = √r², decided on r² except within a few ulps of radius² (see [`restrict`]).
+fn short_test(radius: f64) -> impl Fn(f64) -> bool + Sync + Send {
+    let (lo2, hi2) = (radius * radius * (1.0 - 1e-12), radius * radius * (1.0 + 1e-12));
+    move |r2: f64| r2 < lo2 || (r2 <= hi2 && r2.sqrt() < radius)
+}
+
 /// `short` = the rows of `long` restricted to the pairs with `√(dx² + dz²) < radius`, in the
 /// same order (so a sum over `short` of terms that vanish beyond `radius` is bit-identical to
 /// the same sum over `long`). Computed with the expression the kernels use for r.
 pub fn restrict(long: &NeighbourList, x: &[f64], z: &[f64], radius: f64, short: &mut NeighbourList) {
     // r² against bounds a few ulps either side of radius² decides all but the pairs at the
     // radius itself, which take the square root (so the test is exactly `r < radius`)
-    let (lo2, hi2) = (radius * radius * (1.0 - 1e-12), radius * radius * (1.0 + 1e-12));
+    let within = short_test(radius);
     fill_rows(short, long.rows(), radius, |i, row| {
         for &j in long.of(i) {
             let (dx, dz) = (x[j as usize] - x[i], z[j as usize] - z[i]);
-            let r2 = dx * dx + dz * dz;
-            if r2 < lo2 || (r2 <= hi2 && r2.sqrt() < radius) {
+            if within(dx * dx + dz * dz) {
                 row.push(j);
             }
         }
@@ -192,23 +234,47 @@ const ROWS_PER_TASK: usize = 256;
 /// rows in parallel, each into its own buffer, joined in row order.
 fn fill_rows(list: &mut NeighbourList, rows: usize, radius: f64, fill: impl Fn(usize, &mut Vec<u32>) + Sync + Send) {
     let parts = par::map_ranges(rows, ROWS_PER_TASK, |lo, hi| {
-        let mut ends = Vec::with_capacity(hi - lo);
-        // reserved up front: growing it from parallel tasks cost 40 % of the search (measured)
-        let mut idx = Vec::with_capacity(64 * (hi - lo));
+        let mut part = Rows::with_rows(hi - lo, 64);
         for i in lo..hi {
-            fill(i, &mut idx);
-            ends.push(idx.len());
+            fill(i, &mut part.idx);
+            part.end_row();
         }
-        (ends, idx)
+        part
     });
+    join_rows(list, rows, radius, parts.iter());
+}
+
+/// The rows of one task of a parallel list build: row ends (relative) and entries.
+struct Rows {
+    ends: Vec<usize>,
+    idx: Vec<u32>,
+}
+
+impl Rows {
+    /// Room for `rows` rows of about `per_row` entries: reserved up front, because growing the
+    /// buffers from parallel tasks cost 40 % of the search (measured).
+    fn with_rows(rows: usize, per_row: usize) -> Self {
+        Self {
+            ends: Vec::with_capacity(rows),
+            idx: Vec::with_capacity(per_row * rows),
+        }
+    }
+
+    fn end_row(&mut self) {
+        self.ends.push(self.idx.len());
+    }
+}
+
+/// `list` = the tasks' rows joined in row order.
+fn join_rows<'a>(list: &mut NeighbourList, rows: usize, radius: f64, parts: impl Iterator<Item = &'a Rows>) {
     list.start.clear();
     list.start.reserve(rows + 1);
     list.start.push(0);
     list.idx.clear();
-    for (ends, idx) in &parts {
+    for p in parts {
         let base = list.idx.len();
-        list.start.extend(ends.iter().map(|e| base + e));
-        list.idx.extend_from_slice(idx);
+        list.start.extend(p.ends.iter().map(|e| base + e));
+        list.idx.extend_from_slice(&p.idx);
     }
     list.radius = radius;
 }
@@ -270,6 +336,13 @@ mod tests {
             // the restricted list: the long rows' pairs within r/2, in the long rows' order
             let mut s = NeighbourList::default();
             restrict(&l, &x, &z, 0.5 * r, &mut s);
+            // the fused build gives both lists entry for entry
+            let (mut g2, mut l2, mut s2) = (CellGrid::default(), NeighbourList::default(), NeighbourList::default());
+            build_pair(&mut g2, &mut l2, &mut s2, &x, &z, rows, r, 0.5 * r, [0.0, 1.0, 0.0, 0.7]);
+            prop_assert_eq!(&l2.start, &l.start);
+            prop_assert_eq!(&l2.idx, &l.idx);
+            prop_assert_eq!(&s2.start, &s.start);
+            prop_assert_eq!(&s2.idx, &s.idx);
             for i in 0..rows {
                 let want: Vec<u32> = l.of(i).iter().copied()
                     .filter(|&j| ((x[j as usize] - x[i]).powi(2) + (z[j as usize] - z[i]).powi(2)).sqrt() < 0.5 * r)
