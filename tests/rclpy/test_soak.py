@@ -58,7 +58,7 @@ def soak(tmp_path_factory):
 # leak: the live heap came back after each fault; what stays is mimalloc's retention after the
 # 10 kHz burst (+1.6 MB) and the MCAP chunk index (~290 B/s). Not strict: a run without the
 # retention passes.
-RSS_KNOWN = pytest.mark.xfail(reason="RSS growth above 5 % (3 min: +9.3 %; 60 min: +11.8 %): allocator "
+RSS_KNOWN = pytest.mark.xfail(reason="RSS growth above 5 % (3 min: +9.3 %; 60 min: +11.8 %, +12.5 %): allocator "
                               "retention after the burst and the MCAP chunk index, not a leak", strict=False)
 
 
