@@ -28,19 +28,20 @@ EXPECTED = ["rss_growth", "lag_not_growing", "zero_lost_outputs", "bag_decodes_w
             "fault_stall", "fault_burst", "fault_kick", "fault_stuck"]
 
 
-@pytest.fixture(scope="module")
-def soak(tmp_path_factory):
+def run_soak(tmp_path_factory, name, minutes, *args):
+    """Runs scripts/soak.py for `minutes` with `args` in a domain of its own; its summary.json,
+    with the wall time (`wall_s`) and the node's log (`node_log`)."""
     from conftest import next_domain_id
 
-    out = tmp_path_factory.mktemp("soak") / "run"
+    out = tmp_path_factory.mktemp(name) / "run"
     env = dict(os.environ, ROS_DOMAIN_ID=str(next_domain_id()))
     t0 = time.monotonic()
     # its own process group: on a timeout the script, the node and the peers it started all end
-    p = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "soak.py"), "--minutes", str(MINUTES), "--out",
-                          str(out)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    p = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "soak.py"), "--minutes", str(minutes), *args,
+                          "--out", str(out)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          start_new_session=True)
     try:
-        stdout, stderr = p.communicate(timeout=MINUTES * 60 + 150)
+        stdout, stderr = p.communicate(timeout=minutes * 60 + 150)
     except subprocess.TimeoutExpired:
         os.killpg(p.pid, signal.SIGKILL)
         stdout, stderr = p.communicate()
@@ -50,7 +51,22 @@ def soak(tmp_path_factory):
     assert summary.exists(), f"rc {p.returncode}\n{stdout[-3000:]}\n{stderr[-3000:]}"
     s = json.loads(summary.read_text())
     s["wall_s"] = wall
+    log = out / "node.log"
+    s["node_log"] = log.read_text(errors="replace") if log.exists() else ""
     return s
+
+
+def assert_criterion(summary, name):
+    """The soak criterion `name` of `summary` passed (printed with its measured value)."""
+    c = {c["name"]: c for c in summary["criteria"]}
+    assert name in c, sorted(c)
+    print(f"{name}: {c[name]['measured']} (threshold: {c[name]['threshold']}); wall {summary['wall_s']:.0f} s")
+    assert c[name]["pass"], f"{name}: {c[name]['measured']} (threshold: {c[name]['threshold']})"
+
+
+@pytest.fixture(scope="module")
+def soak(tmp_path_factory):
+    return run_soak(tmp_path_factory, "soak", MINUTES)
 
 
 # A known failure, with its measured values (README "Soak and faults"): RSS grew 9.3 % in the
@@ -64,10 +80,7 @@ RSS_KNOWN = pytest.mark.xfail(reason="RSS growth above 5 % (3 min: +9.3 %; 60 mi
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=RSS_KNOWN) if n == "rss_growth" else n for n in EXPECTED])
 def test_soak_criterion(soak, name):
-    c = {c["name"]: c for c in soak["criteria"]}
-    assert name in c, sorted(c)
-    print(f"{name}: {c[name]['measured']} (threshold: {c[name]['threshold']}); soak wall {soak['wall_s']:.0f} s")
-    assert c[name]["pass"], f"{name}: {c[name]['measured']} (threshold: {c[name]['threshold']})"
+    assert_criterion(soak, name)
 
 
 def test_soak_logged_every_minute(soak):

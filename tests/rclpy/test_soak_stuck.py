@@ -21,19 +21,14 @@ a loaded 2-core machine fell behind (lag 7.7 s), so that form cannot be a test. 
 scripts/netns.sh.
 """
 
-import json
 import os
-import signal
-import subprocess
-import sys
-import time
 
 import pytest
 
 pytestmark = pytest.mark.skipif(os.environ.get("SLOSH_LONG_TESTS") != "1",
                                 reason="6.5 min; set SLOSH_LONG_TESTS=1 (module docstring)")
 
-from test_soak import ROOT
+from test_soak import assert_criterion, run_soak
 
 MINUTES = 6.0
 STUCK_AT, FREEZE_AT = 10.0, 320.0
@@ -41,35 +36,13 @@ STUCK_AT, FREEZE_AT = 10.0, 320.0
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
-    from conftest import next_domain_id
-
-    out = tmp_path_factory.mktemp("soak_stuck") / "run"
-    env = dict(os.environ, ROS_DOMAIN_ID=str(next_domain_id()))
-    t0 = time.monotonic()
-    p = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "soak.py"), "--minutes", str(MINUTES),
-                          "--faults", "stuck", "--stuck-at", str(STUCK_AT), "--stuck-freeze-at", str(FREEZE_AT),
-                          "--out", str(out)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         start_new_session=True)
-    try:
-        stdout, stderr = p.communicate(timeout=MINUTES * 60 + 150)
-    except subprocess.TimeoutExpired:
-        os.killpg(p.pid, signal.SIGKILL)
-        stdout, stderr = p.communicate()
-    print(stdout[-6000:])
-    summary = out / "summary.json"
-    assert summary.exists(), f"rc {p.returncode}\n{stdout[-3000:]}\n{stderr[-3000:]}"
-    s = json.loads(summary.read_text())
-    s["wall_s"] = time.monotonic() - t0
-    s["node_log"] = (out / "node.log").read_text(errors="replace")
-    return s
+    return run_soak(tmp_path_factory, "soak_stuck", MINUTES, "--faults", "stuck", "--stuck-at", str(STUCK_AT),
+                    "--stuck-freeze-at", str(FREEZE_AT))
 
 
 @pytest.mark.parametrize("name", ["zero_lost_outputs", "fault_stuck", "bag_decodes_with_two_readers", "node_exit"])
 def test_stuck_criterion(run, name):
-    c = {c["name"]: c for c in run["criteria"]}
-    assert name in c, sorted(c)
-    print(f"{name}: {c[name]['measured']} (threshold: {c[name]['threshold']}); wall {run['wall_s']:.0f} s")
-    assert c[name]["pass"], f"{name}: {c[name]['measured']} (threshold: {c[name]['threshold']})"
+    assert_criterion(run, name)
 
 
 def test_the_window_filled_and_the_writer_was_renewed(run):
