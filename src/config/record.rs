@@ -30,6 +30,16 @@ pub struct RecordConfig {
     pub chunk_interval: f64,
     /// Chunk compression: "zstd", "lz4" or "none". Default "zstd".
     pub compression: String,
+    /// s of log time, a new MCAP file (`<dir name>_<n>.mcap`) is started once the current one
+    /// spans this long from its first message (rosbag2's `max_bagfile_duration`); 0 = no time
+    /// split. The writer holds each open file's summary index (a chunk index per chunk, a few
+    /// hundred bytes) in memory until the file closes, so a bounded file bounds the node's
+    /// memory over a recording of any length. Default 600. Range 0 or [1, 604800].
+    pub max_bagfile_duration: f64,
+    /// Bytes, a new MCAP file is started once the current one holds this many (rosbag2's
+    /// `max_bagfile_size`; checked between messages, so a file may exceed it by up to one
+    /// chunk); 0 = no size split. Default 0. Range 0 or [4096, 2^50].
+    pub max_bagfile_size: u64,
 }
 
 impl Default for RecordConfig {
@@ -43,6 +53,8 @@ impl Default for RecordConfig {
             chunk_size: 1 << 20,
             chunk_interval: 1.0,
             compression: "zstd".into(),
+            max_bagfile_duration: 600.0,
+            max_bagfile_size: 0,
         }
     }
 }
@@ -67,6 +79,22 @@ impl RecordConfig {
         let ci = self.chunk_interval;
         if !(ci.is_finite() && (0.01..=60.0).contains(&ci)) {
             return Err(err("record.chunk_interval", ci, "a number in [0.01, 60] s"));
+        }
+        let d = self.max_bagfile_duration;
+        if !(d == 0.0 || (d.is_finite() && (1.0..=604_800.0).contains(&d))) {
+            return Err(err(
+                "record.max_bagfile_duration",
+                d,
+                "0 (no time split) or a number in [1, 604800] s",
+            ));
+        }
+        let b = self.max_bagfile_size;
+        if !(b == 0 || (4096..=1 << 50).contains(&b)) {
+            return Err(err(
+                "record.max_bagfile_size",
+                b,
+                "0 (no size split) or an integer in [4096, 1125899906842624] bytes",
+            ));
         }
         if !matches!(self.compression.as_str(), "zstd" | "lz4" | "none") {
             return Err(err(
@@ -125,5 +153,25 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(c.validate().unwrap_err().key, "record.queue_depth");
+        for d in [0.5, -1.0, f64::NAN, 1e6] {
+            let c = RecordConfig {
+                max_bagfile_duration: d,
+                ..Default::default()
+            };
+            assert_eq!(c.validate().unwrap_err().key, "record.max_bagfile_duration", "{d}");
+        }
+        let c = RecordConfig {
+            max_bagfile_size: 100,
+            ..Default::default()
+        };
+        assert_eq!(c.validate().unwrap_err().key, "record.max_bagfile_size");
+        for (d, b) in [(0.0, 0), (1.0, 4096)] {
+            let c = RecordConfig {
+                max_bagfile_duration: d,
+                max_bagfile_size: b,
+                ..Default::default()
+            };
+            c.validate().unwrap();
+        }
     }
 }

@@ -23,23 +23,27 @@
 //! # Ok::<(), RecordError>(())
 //! ```
 
+mod metadata;
 pub mod offline;
 mod qos;
 pub mod rules;
 pub mod schema;
 pub mod type_hash;
+mod writer;
 
 pub use crate::config::RecordConfig;
 pub use qos::{qos_profiles_yaml, Durability, History, Qos, Reliability};
 
+use metadata::MetaWriter;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender, TrySendError};
+use std::sync::mpsc::{self, SyncSender, TrySendError};
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
+use std::time::Duration;
+use writer::{writer_thread, Cmd, Inner, Topic};
 
 /// CDR bytes of a message as on the wire: encapsulation header `00 01 00 00` (CDR, little
 /// endian) then the little-endian CDR body. The one encoder of the crate: the node publishes
@@ -82,9 +86,12 @@ pub struct ChannelHandle(u16);
 /// What went to the file, per topic and in all.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct RecordSummary {
-    /// The bag directory and the MCAP file in it.
+    /// The bag directory and its first MCAP file.
     pub dir: PathBuf,
     pub mcap: PathBuf,
+    /// Every MCAP file of the bag, in order (one unless `max_bagfile_duration` or
+    /// `max_bagfile_size` split it).
+    pub files: Vec<PathBuf>,
     /// (topic, ROS type, messages written), in channel order.
     pub topics: Vec<(String, String, u64)>,
     pub messages: u64,
@@ -165,16 +172,6 @@ impl RecordHandle {
     }
 }
 
-enum Cmd {
-    Msg {
-        ch: u16,
-        log: u64,
-        publish: u64,
-        data: Vec<u8>,
-    },
-    Finish,
-}
-
 /// The byte sink of the MCAP writer (a buffered file; tests substitute failing sinks).
 pub trait Sink: Write + Seek + Send {
     /// Pushes written data to storage (fsync for files).
@@ -189,22 +186,6 @@ impl Sink for std::io::BufWriter<std::fs::File> {
     }
 }
 impl Sink for std::io::Cursor<Vec<u8>> {}
-
-struct Topic {
-    name: String,
-    type_name: String,
-    qos_yaml: String,
-    /// RIHS01 type hash (REP 2011) of the schema text; empty if it could not be computed.
-    type_hash: String,
-    count: u64,
-    sequence: u32,
-}
-
-struct Inner {
-    writer: Option<mcap::Writer<Box<dyn Sink>>>,
-    topics: BTreeMap<u16, Topic>,
-    bounds: Option<(u64, u64)>,
-}
 
 /// An open recording. Register channels, hand out [`RecordHandle`]s, then [`Self::finish`]
 /// (also done, ignoring errors, when dropped).
@@ -232,7 +213,8 @@ impl Recorder {
     /// `resolved_config_yaml`, and a provisional metadata.yaml; starts the writer thread. The
     /// header and the metadata record are flushed to disk here, so an unwritable or full
     /// location fails now, with the path in the error. `cfg.enabled` is the caller's to check:
-    /// `open` always records.
+    /// `open` always records. Later files (`_1`, `_2`, ... when the bag splits) are created in
+    /// the same directory, each with the same header and records.
     pub fn open(cfg: &RecordConfig, resolved_config_yaml: &str) -> Result<Recorder, RecordError> {
         cfg.validate()?;
         let dir = cfg.bag_dir(std::time::SystemTime::now());
@@ -252,24 +234,18 @@ impl Recorder {
                 source,
             })?,
         }
-        let stem = dir
-            .file_name()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "bag".into());
-        let mcap_path = dir.join(format!("{stem}_0.mcap"));
-        let file = std::fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&mcap_path)
-            .map_err(|source| RecordError::Create {
-                path: mcap_path.clone(),
-                source,
-            })?;
-        let sink: Box<dyn Sink> = Box::new(std::io::BufWriter::with_capacity(1 << 16, file));
-        Self::start(cfg, dir, mcap_path, sink, resolved_config_yaml)
+        let files = writer::Files::new(cfg, &dir, resolved_config_yaml);
+        let mcap_path = files.path(0);
+        let sink = files.create(0).map_err(|source| RecordError::Create {
+            path: mcap_path.clone(),
+            source,
+        })?;
+        Self::start_files(cfg, dir, files, sink, mcap_path)
     }
 
-    /// [`Self::open`] onto a given sink (the bag directory `dir` must exist for metadata.yaml).
+    /// [`Self::open`] onto a given sink for the first file, named `mcap_path` in errors and
+    /// metadata.yaml (the bag directory `dir` must exist for metadata.yaml; later files of a
+    /// split are created there).
     #[doc(hidden)]
     pub fn start(
         cfg: &RecordConfig,
@@ -279,49 +255,35 @@ impl Recorder {
         resolved_config_yaml: &str,
     ) -> Result<Recorder, RecordError> {
         cfg.validate()?;
-        let compression = match cfg.compression.as_str() {
-            "zstd" => Some(mcap::Compression::Zstd),
-            "lz4" => Some(mcap::Compression::Lz4),
-            _ => None,
-        };
-        let mut writer = mcap::WriteOptions::new()
-            .profile("ros2")
-            .library(concat!("slosh ", env!("CARGO_PKG_VERSION"), " (mcap crate)"))
-            .compression(compression)
-            .chunk_size(Some(cfg.chunk_size))
-            // whole chunks are built in memory and written at once: a killed process leaves
-            // complete chunks only (plus at most one partly written one)
-            .disable_seeking(true)
-            // compression runs on the writer thread only, the cores belong to the solver
-            .compression_threads(0)
-            .create(sink)
-            .map_err(mcap_err(&mcap_path))?;
-        let mut meta = BTreeMap::new();
-        meta.insert("config_yaml".to_string(), resolved_config_yaml.to_string());
-        meta.insert("slosh_version".to_string(), env!("CARGO_PKG_VERSION").to_string());
-        writer
-            .write_metadata(&mcap::records::Metadata {
-                name: "slosh_config".into(),
-                metadata: meta,
-            })
-            .map_err(mcap_err(&mcap_path))?;
-        writer.flush().map_err(mcap_err(&mcap_path))?;
+        let files = writer::Files::new(cfg, &dir, resolved_config_yaml);
+        Self::start_files(cfg, dir, files, sink, mcap_path)
+    }
+
+    fn start_files(
+        cfg: &RecordConfig,
+        dir: PathBuf,
+        files: writer::Files,
+        sink: Box<dyn Sink>,
+        mcap_path: PathBuf,
+    ) -> Result<Recorder, RecordError> {
+        let writer = files.writer(sink).map_err(mcap_err(&mcap_path))?;
         let inner = Arc::new(Mutex::new(Inner {
             writer: Some(writer),
             topics: BTreeMap::new(),
             bounds: None,
+            files: vec![writer::FileStats {
+                name: mcap_path
+                    .file_name()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_default(),
+                bounds: None,
+                count: 0,
+            }],
         }));
         let shared = Arc::new(Shared::default());
         let (tx, rx) = mpsc::sync_channel(cfg.queue_depth);
-        let rec_meta = MetaWriter {
-            dir: dir.clone(),
-            mcap_name: mcap_path
-                .file_name()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_default(),
-        };
-        rec_meta
-            .write(&inner.lock().expect("fresh mutex"), &shared, false)
+        let meta = MetaWriter { dir: dir.clone() };
+        meta.write(&inner.lock().expect("fresh mutex"), &shared, false)
             .map_err(|source| RecordError::Write {
                 path: dir.join("metadata.yaml"),
                 source,
@@ -329,10 +291,9 @@ impl Recorder {
         let thread = {
             let (inner, shared) = (inner.clone(), shared.clone());
             let interval = Duration::from_secs_f64(cfg.chunk_interval);
-            let mcap_path = mcap_path.clone();
             std::thread::Builder::new()
                 .name("slosh-record".into())
-                .spawn(move || writer_thread(rx, inner, shared, interval, rec_meta, mcap_path))
+                .spawn(move || writer_thread(rx, inner, shared, interval, meta, files))
                 .map_err(|source| RecordError::Create {
                     path: dir.clone(),
                     source,
@@ -394,7 +355,11 @@ impl Recorder {
             type_name: ros_type_name.into(),
             qos_yaml,
             type_hash,
+            schema_id,
+            schema_text: text,
+            channel_metadata: md,
             count: 0,
+            file_count: 0,
             sequence: 0,
         });
         Ok(Some(ChannelHandle(id)))
@@ -412,7 +377,7 @@ impl Recorder {
     pub fn dir(&self) -> &Path {
         &self.dir
     }
-    /// The MCAP file.
+    /// The first MCAP file.
     pub fn mcap_path(&self) -> &Path {
         &self.mcap_path
     }
@@ -446,256 +411,7 @@ impl Drop for Recorder {
     }
 }
 
-struct MetaWriter {
-    dir: PathBuf,
-    mcap_name: String,
-}
-
-impl MetaWriter {
-    /// metadata.yaml as rosbag2 (version 9) writes it, via a temporary file and rename so a
-    /// reader (or a kill) never sees a partial one.
-    fn write(&self, inner: &Inner, shared: &Shared, complete: bool) -> std::io::Result<()> {
-        let text = self.yaml(inner, shared, complete);
-        let tmp = self.dir.join(".metadata.yaml.tmp");
-        std::fs::write(&tmp, text)?;
-        std::fs::rename(&tmp, self.dir.join("metadata.yaml"))
-    }
-
-    fn yaml(&self, inner: &Inner, shared: &Shared, complete: bool) -> String {
-        use serde_yaml_ng::{Mapping, Value};
-        let ns = |v: u64| {
-            let mut m = Mapping::new();
-            m.insert("nanoseconds".into(), v.into());
-            Value::Mapping(m)
-        };
-        let since = |v: u64| {
-            let mut m = Mapping::new();
-            m.insert("nanoseconds_since_epoch".into(), v.into());
-            Value::Mapping(m)
-        };
-        let (start, end) = inner.bounds.unwrap_or((0, 0));
-        let total: u64 = inner.topics.values().map(|t| t.count).sum();
-        let topics: Vec<Value> = inner
-            .topics
-            .values()
-            .map(|t| {
-                let mut tm = Mapping::new();
-                tm.insert("name".into(), t.name.clone().into());
-                tm.insert("type".into(), t.type_name.clone().into());
-                tm.insert("serialization_format".into(), "cdr".into());
-                // rosbag2 keeps the profiles as a YAML string inside the YAML
-                tm.insert("offered_qos_profiles".into(), t.qos_yaml.clone().into());
-                tm.insert("type_description_hash".into(), t.type_hash.clone().into());
-                let mut m = Mapping::new();
-                m.insert("topic_metadata".into(), Value::Mapping(tm));
-                m.insert("message_count".into(), t.count.into());
-                Value::Mapping(m)
-            })
-            .collect();
-        let mut file = Mapping::new();
-        file.insert("path".into(), self.mcap_name.clone().into());
-        file.insert("starting_time".into(), since(start));
-        file.insert("duration".into(), ns(end - start));
-        file.insert("message_count".into(), total.into());
-        let mut custom = Mapping::new();
-        let c = |v: u64| Value::from(v.to_string());
-        custom.insert("slosh.complete".into(), complete.to_string().into());
-        custom.insert(
-            "slosh.dropped_queue_full".into(),
-            c(shared.dropped.load(Ordering::Relaxed)),
-        );
-        custom.insert("slosh.lost_write_errors".into(), c(shared.lost.load(Ordering::Relaxed)));
-        if let Some(e) = shared.error.lock().ok().and_then(|e| e.clone()) {
-            custom.insert("slosh.write_error".into(), e.into());
-        }
-        let mut info = Mapping::new();
-        info.insert("version".into(), 9.into());
-        info.insert("storage_identifier".into(), "mcap".into());
-        info.insert("duration".into(), ns(end - start));
-        info.insert("starting_time".into(), since(start));
-        info.insert("message_count".into(), total.into());
-        info.insert("topics_with_message_count".into(), Value::Sequence(topics));
-        info.insert("compression_format".into(), "".into());
-        info.insert("compression_mode".into(), "".into());
-        info.insert(
-            "relative_file_paths".into(),
-            Value::Sequence(vec![self.mcap_name.clone().into()]),
-        );
-        info.insert("files".into(), Value::Sequence(vec![Value::Mapping(file)]));
-        info.insert("custom_data".into(), Value::Mapping(custom));
-        info.insert("ros_distro".into(), "kilted".into());
-        let mut root = Mapping::new();
-        root.insert("rosbag2_bagfile_information".into(), Value::Mapping(info));
-        serde_yaml_ng::to_string(&Value::Mapping(root)).expect("metadata serialises")
-    }
-}
-
-fn set_error(shared: &Shared, msg: String) {
-    if !shared.failed.swap(true, Ordering::AcqRel) {
-        tracing::warn!("recording stopped: {msg}; publishing goes on");
-        if let Ok(mut e) = shared.error.lock() {
-            *e = Some(msg);
-        }
-    }
-}
-
-fn writer_thread(
-    rx: Receiver<Cmd>,
-    inner: Arc<Mutex<Inner>>,
-    shared: Arc<Shared>,
-    interval: Duration,
-    meta: MetaWriter,
-    mcap_path: PathBuf,
-) -> RecordSummary {
-    let mut chunk_since: Option<Instant> = None;
-    let mut finish = false;
-    let idle = Duration::from_millis(200).min(interval);
-    while !finish {
-        let wait = match chunk_since {
-            Some(t0) => (t0 + interval).saturating_duration_since(Instant::now()),
-            None => idle,
-        };
-        let first = match rx.recv_timeout(wait) {
-            Ok(c) => Some(c),
-            Err(RecvTimeoutError::Timeout) => None,
-            Err(RecvTimeoutError::Disconnected) => Some(Cmd::Finish),
-        };
-        let Ok(mut g) = inner.lock() else { break };
-        let mut next = first;
-        // batch: write what is queued under one lock, up to a bound so channel() is not starved
-        let mut n = 0;
-        while let Some(cmd) = next.take() {
-            match cmd {
-                Cmd::Finish => {
-                    finish = true;
-                    // messages queued before Finish were received before it; nothing follows
-                    break;
-                }
-                Cmd::Msg { ch, log, publish, data } => {
-                    if shared.failed.load(Ordering::Acquire) {
-                        shared.lost.fetch_add(1, Ordering::Relaxed);
-                    } else {
-                        let Inner { writer, topics, bounds } = &mut *g;
-                        let seq = topics.get_mut(&ch).map(|t| {
-                            t.sequence = t.sequence.wrapping_add(1);
-                            t.sequence
-                        });
-                        let res = match writer.as_mut() {
-                            Some(w) => w.write_to_known_channel(
-                                &mcap::records::MessageHeader {
-                                    channel_id: ch,
-                                    sequence: seq.unwrap_or(0),
-                                    log_time: log,
-                                    publish_time: publish,
-                                },
-                                &data,
-                            ),
-                            None => Err(mcap::McapError::AttemptedWriteAfterFailure),
-                        };
-                        match res {
-                            Ok(()) => {
-                                if let Some(t) = topics.get_mut(&ch) {
-                                    t.count += 1;
-                                }
-                                *bounds = Some(match *bounds {
-                                    None => (log, log),
-                                    Some((a, b)) => (a.min(log), b.max(log)),
-                                });
-                                shared.written.fetch_add(1, Ordering::Relaxed);
-                                chunk_since.get_or_insert_with(Instant::now);
-                            }
-                            Err(e) => {
-                                shared.lost.fetch_add(1, Ordering::Relaxed);
-                                set_error(&shared, format!("writing {}: {e}", mcap_path.display()));
-                            }
-                        }
-                    }
-                }
-            }
-            n += 1;
-            if n < 1024 {
-                next = rx.try_recv().ok();
-            }
-        }
-        let due = chunk_since.is_some_and(|t0| t0.elapsed() >= interval);
-        if due && !finish && !shared.failed.load(Ordering::Acquire) {
-            if let Some(w) = g.writer.as_mut() {
-                if let Err(e) = w.flush() {
-                    set_error(&shared, format!("writing {}: {e}", mcap_path.display()));
-                }
-            }
-            chunk_since = None;
-            if let Err(e) = meta.write(&g, &shared, false) {
-                // metadata.yaml is advisory until the end; the MCAP file is the record
-                tracing::warn!("rewriting {}/metadata.yaml: {e}", meta.dir.display());
-            }
-        } else if due {
-            chunk_since = None;
-        }
-    }
-    // finish: summary and final metadata.yaml
-    let Ok(mut g) = inner.lock() else {
-        return RecordSummary::default();
-    };
-    let dropped = shared.dropped.load(Ordering::Relaxed);
-    if let Some(mut w) = g.writer.take() {
-        if !shared.failed.load(Ordering::Acquire) {
-            let mut m = BTreeMap::new();
-            m.insert("dropped_queue_full".into(), dropped.to_string());
-            m.insert(
-                "lost_write_errors".into(),
-                shared.lost.load(Ordering::Relaxed).to_string(),
-            );
-            for t in g.topics.values() {
-                m.insert(format!("count:{}", t.name), t.count.to_string());
-            }
-            let rosbag2 = {
-                let mut mm = BTreeMap::new();
-                // rosbag2's MCAP storage keeps its metadata.yaml in the file too
-                mm.insert("serialized_metadata".to_string(), meta.yaml(&g, &shared, true));
-                mm
-            };
-            let res = w
-                .write_metadata(&mcap::records::Metadata {
-                    name: "slosh_recording".into(),
-                    metadata: m,
-                })
-                .and_then(|_| {
-                    w.write_metadata(&mcap::records::Metadata {
-                        name: "rosbag2".into(),
-                        metadata: rosbag2,
-                    })
-                })
-                .and_then(|_| w.finish().map(|_| ()));
-            let res = res.map_err(|e| e.to_string()).and_then(|_| {
-                let mut sink = w.into_inner();
-                sink.flush().and_then(|_| sink.sync()).map_err(|e| e.to_string())
-            });
-            if let Err(e) = res {
-                set_error(&shared, format!("finishing {}: {e}", mcap_path.display()));
-            }
-        }
-    }
-    if let Err(e) = meta.write(&g, &shared, !shared.failed.load(Ordering::Acquire)) {
-        set_error(&shared, format!("writing {}/metadata.yaml: {e}", meta.dir.display()));
-    }
-    let (start_ns, end_ns) = g.bounds.unwrap_or((0, 0));
-    RecordSummary {
-        dir: meta.dir.clone(),
-        mcap: mcap_path,
-        topics: g
-            .topics
-            .values()
-            .map(|t| (t.name.clone(), t.type_name.clone(), t.count))
-            .collect(),
-        messages: g.topics.values().map(|t| t.count).sum(),
-        dropped,
-        lost_to_errors: shared.lost.load(Ordering::Relaxed),
-        error: shared.error.lock().ok().and_then(|e| e.clone()),
-        start_ns,
-        end_ns,
-    }
-}
-
+#[cfg(test)]
+mod split_tests;
 #[cfg(test)]
 mod tests;

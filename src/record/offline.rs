@@ -41,12 +41,16 @@ pub struct OfflineRecorder {
 }
 
 impl OfflineRecorder {
-    /// Opens a bag at `dir` for the run of `case` (queue sized so an offline run never drops).
+    /// Opens a bag at `dir` for the run of `case`, with the case's `record` section (chunking,
+    /// compression, splitting; log time is simulated time here) and a queue sized so an offline
+    /// run never drops.
     pub fn open(dir: &std::path::Path, case: &Case) -> Result<Self, RecordError> {
         let cfg = RecordConfig {
             path: dir.to_string_lossy().into_owned(),
             queue_depth: 65536,
-            ..Default::default()
+            include: vec![],
+            exclude: vec![],
+            ..case.cfg.record.clone()
         };
         let rec = Recorder::open(&cfg, &case.cfg.to_yaml())?;
         let heights = rec.channel(HEIGHTS_TOPIC, "slosh_msgs/msg/InterfaceHeights", &Qos::reliable(10))?;

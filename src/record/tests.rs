@@ -18,12 +18,12 @@ struct Clock {
     clock: Time,
 }
 #[derive(Serialize, serde::Deserialize, Debug, PartialEq, Clone)]
-struct PoseStamped {
+pub(super) struct PoseStamped {
     header: Header,
     pose: [f64; 7],
 }
 
-fn pose(k: u32) -> PoseStamped {
+pub(super) fn pose(k: u32) -> PoseStamped {
     PoseStamped {
         header: Header {
             stamp: Time {
@@ -36,7 +36,7 @@ fn pose(k: u32) -> PoseStamped {
     }
 }
 
-fn cfg(dir: &Path) -> RecordConfig {
+pub(super) fn cfg(dir: &Path) -> RecordConfig {
     RecordConfig {
         path: dir.to_string_lossy().into_owned(),
         ..Default::default()
@@ -44,13 +44,13 @@ fn cfg(dir: &Path) -> RecordConfig {
 }
 
 /// The "/p" PoseStamped channel (reliable, depth 1) that most tests write to.
-fn pose_channel(rec: &Recorder) -> ChannelHandle {
+pub(super) fn pose_channel(rec: &Recorder) -> ChannelHandle {
     rec.channel("/p", "geometry_msgs/msg/PoseStamped", &Qos::reliable(1))
         .unwrap()
         .unwrap()
 }
 
-fn decode<'a, T: serde::Deserialize<'a>>(data: &'a [u8]) -> T {
+pub(super) fn decode<'a, T: serde::Deserialize<'a>>(data: &'a [u8]) -> T {
     assert_eq!(&data[..4], &[0, 1, 0, 0], "CDR little-endian encapsulation header");
     cdr_encoding::from_bytes::<T, byteorder::LittleEndian>(&data[4..])
         .unwrap()

@@ -29,8 +29,14 @@ impl RecordTap {
     pub fn open(cfg: &RecordConfig, resolved_yaml: &str) -> Result<Self, RecordError> {
         let rec = Recorder::open(cfg, resolved_yaml)?;
         let dir = rec.dir().to_path_buf();
+        let split = match (cfg.max_bagfile_duration, cfg.max_bagfile_size) {
+            (0.0, 0) => "one file".to_string(),
+            (d, 0) => format!("a new file every {d} s"),
+            (0.0, b) => format!("a new file every {b} bytes"),
+            (d, b) => format!("a new file every {d} s or {b} bytes"),
+        };
         info!(
-            "recording to {} (chunks every {} s at most, queue {} messages)",
+            "recording to {} (chunks every {} s at most, queue {} messages, {split})",
             dir.display(),
             cfg.chunk_interval,
             cfg.queue_depth

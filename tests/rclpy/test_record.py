@@ -138,6 +138,49 @@ def test_rosbags_reads_the_bag_directory_with_embedded_schemas(recorded):
                 assert [float(v) for v in pa.elevation] == [float(v) for v in pb.elevation]
 
 
+def test_a_split_bag_reads_across_its_files(tmp_path):
+    # record.max_bagfile_duration 1 s (log time = simulated time offline): 2.5 s of the Molin tank
+    # at rest at dx 0.04 gives three files. Each is complete on its own for the mcap reader (CRCs
+    # checked); rosbags reads the bag through metadata.yaml's file list; both see every message once.
+    cfg = yaml.safe_load((ROOT / "config" / "molin_rest.yaml").read_text())
+    cfg["slosh_node"]["ros__parameters"]["record"] = {"max_bagfile_duration": 1.0}
+    cfg_path = tmp_path / "split.yaml"
+    cfg_path.write_text(yaml.safe_dump(cfg))
+    args = [str(SLOSH), "run", str(cfg_path), "--duration", "2.5", "--dx", "0.04",
+            "--out", str(tmp_path / "out"), "--record", str(tmp_path / "bag"), "--quiet"]
+    res = subprocess.run(args, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    bag = tmp_path / "bag"
+    files = sorted(bag.glob("*.mcap"))
+    assert [f.name for f in files] == ["bag_0.mcap", "bag_1.mcap", "bag_2.mcap"]
+    per_file, stamps = [], []
+    for i, path in enumerate(files):
+        with open(path, "rb") as f:
+            reader = make_reader(f, decoder_factories=[DecoderFactory()], validate_crcs=True)
+            summary = reader.get_summary()
+            assert {c.topic for c in summary.channels.values()} == {HEIGHTS, LOADS}
+            times = [msg.log_time for _, _, msg, _ in reader.iter_decoded_messages()]
+            meta = {m.name: m.metadata for m in reader.iter_metadata()}
+        assert "ros__parameters" in meta["slosh_config"]["config_yaml"]
+        assert summary.statistics.message_count == len(times) > 0
+        # the file holds the log times [i, i + 1) s
+        assert i * 10**9 <= min(times) and max(times) < (i + 1) * 10**9, (path, min(times), max(times))
+        per_file.append(len(times))
+        stamps += times
+    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["relative_file_paths"] == [f.name for f in files]
+    assert [f["message_count"] for f in info["files"]] == per_file
+    assert info["message_count"] == sum(per_file)
+
+    from rosbags.rosbag2 import Reader
+    with Reader(bag) as reader:
+        assert reader.message_count == sum(per_file)
+        got = sorted(t for _, t, _ in reader.messages())
+    assert got == sorted(stamps)
+    # 2.5 s at 50 Hz: heights at 0, 0.02, ..., 2.5 s and loads after each step interval
+    assert len(stamps) == 126 + 125
+
+
 def _fields(text):
     """Field and constant lines of a .msg text, comments and blank lines left out."""
     return [line.split("#", 1)[0].strip() for line in text.splitlines()
