@@ -9,27 +9,25 @@ use std::sync::atomic::{AtomicBool, AtomicIsize, Ordering};
 static LIVE: AtomicIsize = AtomicIsize::new(0);
 static INSTALLED: AtomicBool = AtomicBool::new(false);
 
+fn counted(p: *mut u8, l: Layout) -> *mut u8 {
+    if !p.is_null() {
+        LIVE.fetch_add(l.size() as isize, Ordering::Relaxed);
+        INSTALLED.store(true, Ordering::Relaxed);
+    }
+    p
+}
+
 /// `#[global_allocator] static A: Counting<mimalloc::MiMalloc> = Counting(mimalloc::MiMalloc);`
 pub struct Counting<A>(pub A);
 
 unsafe impl<A: GlobalAlloc> GlobalAlloc for Counting<A> {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
         // SAFETY: forwarded with the caller's layout
-        let p = unsafe { self.0.alloc(l) };
-        if !p.is_null() {
-            LIVE.fetch_add(l.size() as isize, Ordering::Relaxed);
-            INSTALLED.store(true, Ordering::Relaxed);
-        }
-        p
+        counted(unsafe { self.0.alloc(l) }, l)
     }
     unsafe fn alloc_zeroed(&self, l: Layout) -> *mut u8 {
         // SAFETY: as alloc
-        let p = unsafe { self.0.alloc_zeroed(l) };
-        if !p.is_null() {
-            LIVE.fetch_add(l.size() as isize, Ordering::Relaxed);
-            INSTALLED.store(true, Ordering::Relaxed);
-        }
-        p
+        counted(unsafe { self.0.alloc_zeroed(l) }, l)
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
         // SAFETY: p was allocated by self.0 with layout l
