@@ -51,7 +51,7 @@ from replay import require_loopback_namespace  # noqa: E402
 
 OUT_RATE = 50.0  # Hz, run.output_rate of the case (--output-rate)
 OUTPUT_TOPICS = ["/interface_heights", "/loads", "/linear/interface_heights", "/linear/loads"]
-MINUTE_FIELDS = ["minute", "t_s", "rss_mb", "rss_max_mb", "heap_mb", "heap_max_mb", "lag_mean_s", "lag_max_s", "rtf_median",
+MINUTE_FIELDS = ["minute", "t_s", "rss_mb", "rss_max_mb", "rss_anon_mb", "heap_mb", "heap_max_mb", "lag_mean_s", "lag_max_s", "rtf_median",
                  "rate_heights_hz", "rate_loads_hz", "rate_linear_heights_hz", "rate_linear_loads_hz",
                  "lost_gaps", "output_queue_dropped", "input_queue_dropped", "recorder_dropped",
                  "divergence_resets", "input_resets", "clamped", "rejected", "faults"]
@@ -84,14 +84,25 @@ def node_params(out_dir, dx, tension):
     return f
 
 
-def read_rss_kb(pid):
+def read_status_kb(pid, key):
     try:
         for line in open(f"/proc/{pid}/status"):
-            if line.startswith("VmRSS:"):
+            if line.startswith(key + ":"):
                 return int(line.split()[1])
     except OSError:
         return None
     return None
+
+
+def read_rss_kb(pid):
+    return read_status_kb(pid, "VmRSS")
+
+
+def read_rss_parts(pid):
+    """(anonymous, file-backed) resident kB: the second is the binary's and the libraries' code
+    pages, clean and shared, which grow when a code path first runs (a fault's handling), not
+    with the data the node holds."""
+    return read_status_kb(pid, "RssAnon"), read_status_kb(pid, "RssFile")
 
 
 def read_cpu_s(pid):
@@ -221,7 +232,7 @@ def schedule(total_s):
     return base, {"stall": base + slot, "burst": base + 2 * slot, "kick": base + 3 * slot, "stuck": base + 4 * slot}
 
 
-def minute_summary(k, t0, t1, rx, rss, events, t_start):
+def minute_summary(k, t0, t1, rx, rss, events, t_start, rss_parts=()):
     import numpy as np
 
     from soak_check import count_gaps
@@ -235,6 +246,7 @@ def minute_summary(k, t0, t1, rx, rss, events, t_start):
     rtf = sorted(v for v in (diag_value(vals, "slosh_node: solver", "real_time_factor") for vals, _ in d)
                  if v is not None and math.isfinite(v))
     rs = [kb for t, kb, _ in rss if t0 <= t < t1 and kb]
+    anon = [a for t, a, _ in rss_parts if t0 <= t < t1 and a]
     # the live heap (the node's counting allocator): flat while RSS grows is allocator retention
     heap = [v for v in (diag_value(vals, "slosh_node: solver", "heap_live_mb") for vals, _ in d) if v is not None]
 
@@ -253,6 +265,7 @@ def minute_summary(k, t0, t1, rx, rss, events, t_start):
     return {
         "minute": k, "t_s": round(t1, 1),
         "rss_mb": round(rs[-1] / 1024, 2) if rs else None, "rss_max_mb": round(max(rs) / 1024, 2) if rs else None,
+        "rss_anon_mb": round(anon[-1] / 1024, 2) if anon else None,
         "heap_mb": heap[-1] if heap else None, "heap_max_mb": max(heap) if heap else None,
         "lag_mean_s": round(sum(lag) / len(lag), 4) if lag else None, "lag_max_s": max(lag) if lag else None,
         "rtf_median": rtf[len(rtf) // 2] if rtf else None,
@@ -291,7 +304,7 @@ def run(a):
     say(f"soak: {a.minutes} min, dx {a.dx} m, domain {domain}, out {out}; RSS baseline at {base_s:.0f} s"
         f"{' (first half: run shorter than 10 min)' if total_s < 600 else ''}; faults at "
         + ", ".join(f"{k} {v:.0f} s" for k, v in faults.items()))
-    events, rss = [], []
+    events, rss, rss_parts = [], [], []
     node_log = open(out / "node.log", "w")
     node = subprocess.Popen([str(BINARY), "--ros-args", "--params-file", str(node_params(out, a.dx, a.tension))],
                             stdout=node_log, stderr=subprocess.STDOUT, cwd=out)
@@ -338,7 +351,7 @@ def run(a):
         while True:
             t = time.monotonic() - t_start
             if t >= next_minute and next_minute <= total_s + 1e-6:
-                m = minute_summary(k, next_minute - 60, next_minute, rx, rss, events, t_start)
+                m = minute_summary(k, next_minute - 60, next_minute, rx, rss, events, t_start, rss_parts)
                 minutes.append(m)
                 csv_w.writerow(m)
                 csv_f.flush()
@@ -354,6 +367,7 @@ def run(a):
                 break
             if t >= next_rss:
                 rss.append((round(t, 2), read_rss_kb(node.pid), read_cpu_s(node.pid)))
+                rss_parts.append((round(t, 2), *read_rss_parts(node.pid)))
                 next_rss += 1.0
             if "stall" not in done and t >= faults.get("stall", 1e18):
                 done.add("stall")
@@ -424,7 +438,7 @@ def run(a):
             node.wait()
         csv_f.close()
         jsonl.close()
-    run_info = {"t_start": t_start, "run_s": total_s, "rss": rss, "events": events, "minutes": minutes,
+    run_info = {"t_start": t_start, "run_s": total_s, "rss": rss, "rss_parts": rss_parts, "events": events, "minutes": minutes,
                 "shutdown": shutdown, "base_s": base_s, "args": vars(a)}
     save_received(out, rx, run_info)
     rx.close()

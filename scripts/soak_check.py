@@ -178,9 +178,16 @@ def check(out, rx, rx_data, rss, events, minutes, shutdown, base_s, a):
     end = samples[-1] if samples else (0, None)
     peak = max((kb for t, kb in samples if t >= base[0]), default=None)
     growth = (end[1] - base[1]) / base[1] if base[1] else float("nan")
+    # the same instants split into anonymous and file-backed (code) pages, where recorded
+    parts = {t: (an, fi) for t, an, fi in rx_data.get("rss_parts", []) if an and fi}
+    split = ""
+    if base[0] in parts and end[0] in parts:
+        (a0, f0), (a1, f1) = parts[base[0]], parts[end[0]]
+        split = (f"; anonymous {a0 / 1024:.1f} -> {a1 / 1024:.1f} MB ({100 * (a1 - a0) / base[1]:+.2f} % of the "
+                 f"baseline RSS), file-backed {f0 / 1024:.1f} -> {f1 / 1024:.1f} MB")
     crit.append(criterion("rss_growth", growth <= RSS_GROWTH,
                           f"{100 * growth:.2f} % ({base[1] / 1024:.1f} MB at {base[0]:.0f} s -> {end[1] / 1024:.1f} MB "
-                          f"at {end[0]:.0f} s; largest after the baseline {peak / 1024:.1f} MB)",
+                          f"at {end[0]:.0f} s; largest after the baseline {peak / 1024:.1f} MB{split})",
                           f"<= {100 * RSS_GROWTH:.0f} % from the baseline at {base_s:.0f} s"
                           + (" (first half: run shorter than 10 min)" if run_s < 600 else "")))
     # --- lag

@@ -52,6 +52,30 @@ pub fn live_bytes() -> Option<usize> {
         .then(|| LIVE.load(Ordering::Relaxed).max(0) as usize)
 }
 
+/// mimalloc v3's `mi_option_purge_delay` (its place in `mi_option_e`, include/mimalloc.h; the
+/// Rust bindings name no constant for it; the test below checks it by its default, 1000 ms).
+const MI_OPTION_PURGE_DELAY: libmimalloc_sys::mi_option_t = 15;
+
+/// Makes mimalloc return memory freed back to its arena to the OS at once, instead of 1 s later
+/// and only when a later page free happens to trigger the purge. After a 10 kHz pose burst the
+/// node otherwise kept 2.5 MB more resident while its live heap was back to its level (soak,
+/// README "Soak and faults"); no cost was measured in `slosh bench` at dx 0.04 and 0.02. The
+/// environment (`MIMALLOC_PURGE_DELAY`) still decides where it is set. Call it at the start of
+/// `main`, before other threads exist (mimalloc has read its options before `main`, so
+/// `mi_option_set_default` would come too late).
+pub fn purge_promptly() {
+    if std::env::var_os("MIMALLOC_PURGE_DELAY").is_none() {
+        // SAFETY: sets a process-wide option of the C allocator; no other thread exists yet
+        unsafe { libmimalloc_sys::mi_option_set(MI_OPTION_PURGE_DELAY, 0) };
+    }
+}
+
+/// mimalloc's purge delay now, ms.
+pub fn purge_delay_ms() -> i64 {
+    // SAFETY: reads an option
+    unsafe { libmimalloc_sys::mi_option_get(MI_OPTION_PURGE_DELAY) as i64 }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -71,5 +95,17 @@ mod tests {
         }
         assert_eq!(LIVE.load(Ordering::Relaxed), before);
         assert!(live_bytes().is_some());
+    }
+
+    #[test]
+    fn the_option_index_is_the_purge_delay() {
+        if std::env::var_os("MIMALLOC_PURGE_DELAY").is_some() {
+            return; // set by the environment: nothing to tell the index by
+        }
+        // 1000 ms is purge_delay's default in mimalloc v3; its neighbours in the enum default
+        // to 1 (deprecated_eager_commit_delay) and 0 (use_numa_nodes)
+        assert_eq!(purge_delay_ms(), 1000);
+        purge_promptly();
+        assert_eq!(purge_delay_ms(), 0);
     }
 }

@@ -21,8 +21,10 @@ pub struct RecordConfig {
     /// Messages, capacity of the queue between publishers and the writer thread; when full, new
     /// messages are dropped and counted (the solver never waits). Default 4096. Range [1, 1000000].
     pub queue_depth: usize,
-    /// Bytes, target uncompressed chunk size; a chunk is closed once it is larger.
-    /// Default 1048576 (1 MiB). Range [1024, 268435456].
+    /// Bytes, target uncompressed chunk size; a chunk is closed once it is larger. The writer
+    /// reserves a buffer of this size, and a burst that fills it doubles it, so it bounds the
+    /// recorder's memory; at the node's usual rates a chunk closes by `chunk_interval` at a few
+    /// tens of kB anyway. Default 131072 (128 KiB). Range [1024, 268435456].
     pub chunk_size: u64,
     /// s, a chunk is closed at the latest this long after its first message, so a killed process
     /// loses at most this much data; metadata.yaml is rewritten at each close. Default 1.0.
@@ -50,7 +52,7 @@ impl Default for RecordConfig {
             include: vec![],
             exclude: vec![],
             queue_depth: 4096,
-            chunk_size: 1 << 20,
+            chunk_size: 1 << 17,
             chunk_interval: 1.0,
             compression: "zstd".into(),
             max_bagfile_duration: 600.0,
