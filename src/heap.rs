@@ -60,12 +60,19 @@ const MI_OPTION_PURGE_DELAY: libmimalloc_sys::mi_option_t = 15;
 /// and only when a later page free happens to trigger the purge. After a 10 kHz pose burst the
 /// node otherwise kept 2.5 MB more resident while its live heap was back to its level (soak,
 /// README "Soak and faults"); no cost was measured in `slosh bench` at dx 0.04 and 0.02. The
-/// environment (`MIMALLOC_PURGE_DELAY`) still decides where it is set. Call it at the start of
-/// `main`, before other threads exist (mimalloc has read its options before `main`, so
-/// `mi_option_set_default` would come too late).
-pub fn purge_promptly() {
-    if std::env::var_os("MIMALLOC_PURGE_DELAY").is_none() {
-        // SAFETY: sets a process-wide option of the C allocator; no other thread exists yet
+/// environment (`MIMALLOC_PURGE_DELAY`, or its old name `MIMALLOC_RESET_DELAY`) still decides
+/// where it is set. (mimalloc has read its options before `main`, so `mi_option_set_default`
+/// would come too late.)
+///
+/// # Safety
+/// `mi_option_set` is not thread safe: call this at the start of `main`, before any other
+/// thread exists.
+pub unsafe fn purge_promptly() {
+    let set_by_env = ["MIMALLOC_PURGE_DELAY", "MIMALLOC_RESET_DELAY"]
+        .iter()
+        .any(|k| std::env::var_os(k).is_some());
+    if !set_by_env {
+        // SAFETY: the caller guarantees no other thread exists
         unsafe { libmimalloc_sys::mi_option_set(MI_OPTION_PURGE_DELAY, 0) };
     }
 }
@@ -99,13 +106,18 @@ mod tests {
 
     #[test]
     fn the_option_index_is_the_purge_delay() {
-        if std::env::var_os("MIMALLOC_PURGE_DELAY").is_some() {
+        if ["MIMALLOC_PURGE_DELAY", "MIMALLOC_RESET_DELAY"]
+            .iter()
+            .any(|k| std::env::var_os(k).is_some())
+        {
             return; // set by the environment: nothing to tell the index by
         }
         // 1000 ms is purge_delay's default in mimalloc v3; its neighbours in the enum default
         // to 1 (deprecated_eager_commit_delay) and 0 (use_numa_nodes)
         assert_eq!(purge_delay_ms(), 1000);
-        purge_promptly();
+        // SAFETY: other test threads run, but none uses mimalloc (not the test binary's
+        // allocator) or reads its options
+        unsafe { purge_promptly() };
         assert_eq!(purge_delay_ms(), 0);
     }
 }

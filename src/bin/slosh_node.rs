@@ -8,7 +8,8 @@ static GLOBAL: slosh::heap::Counting<mimalloc::MiMalloc> = slosh::heap::Counting
 
 fn main() {
     // freed memory goes back to the OS at once (heap.rs, README "Soak and faults")
-    slosh::heap::purge_promptly();
+    // SAFETY: the first statement of main: no other thread exists yet
+    unsafe { slosh::heap::purge_promptly() };
     // the recorder (SPEC §7): opened from the resolved configuration's `record:` section, it
     // sees every subscribed and published message through the tap
     let code = slosh::ros::node::main_with_tap(Box::new(|cfg, _node, resolved_yaml| {

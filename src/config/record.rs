@@ -4,7 +4,7 @@
 use super::error::{err, ConfigError};
 use serde::{Deserialize, Serialize};
 
-/// Recording of a run to a rosbag2 bag directory (an MCAP file and metadata.yaml).
+/// Recording of a run to a rosbag2 bag directory (MCAP files and metadata.yaml).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RecordConfig {
@@ -38,9 +38,10 @@ pub struct RecordConfig {
     /// hundred bytes) in memory until the file closes, so a bounded file bounds the node's
     /// memory over a recording of any length. Default 600. Range 0 or [1, 604800].
     pub max_bagfile_duration: f64,
-    /// Bytes, a new MCAP file is started once the current one holds this many (rosbag2's
-    /// `max_bagfile_size`; checked between messages, so a file may exceed it by up to one
-    /// chunk); 0 = no size split. Default 0. Range 0 or [4096, 2^50].
+    /// Bytes, a new MCAP file is started once the current one holds this many bytes of chunks
+    /// after its header and configuration record (rosbag2's `max_bagfile_size`; checked between
+    /// messages, so a file may exceed it by up to one chunk, plus its closing records and
+    /// summary); 0 = no size split. Default 0. Range 0 or [4096, 2^50].
     pub max_bagfile_size: u64,
 }
 

@@ -1,4 +1,5 @@
-//! Recording (SPEC §7): a rosbag2 bag directory holding one MCAP file (profile "ros2", schemas
+//! Recording (SPEC §7): a rosbag2 bag directory holding MCAP files (one unless the bag splits,
+//! see [`writer`]; profile "ros2", schemas
 //! "ros2msg" with dependencies, message encoding "cdr", channel metadata
 //! `offered_qos_profiles` and `topic_type_hash`) and `metadata.yaml` (with each topic's
 //! `type_description_hash`, the REP 2011 RIHS01 hash, see [`type_hash`]), with the resolved
@@ -75,6 +76,8 @@ pub enum RecordError {
     UnknownType(String),
     #[error("the recorder is already finished")]
     Finished,
+    #[error("the recording stopped after a write error: {0}")]
+    Stopped(String),
     #[error("the writer thread panicked")]
     WriterPanicked,
 }
@@ -243,9 +246,10 @@ impl Recorder {
         Self::start_files(cfg, dir, files, sink, mcap_path)
     }
 
-    /// [`Self::open`] onto a given sink for the first file, named `mcap_path` in errors and
-    /// metadata.yaml (the bag directory `dir` must exist for metadata.yaml; later files of a
-    /// split are created there).
+    /// [`Self::open`] onto a given sink for the first file (the bag directory `dir` must exist
+    /// for metadata.yaml). Errors of opening name `mcap_path`; metadata.yaml, the summary and
+    /// later errors name the file `<dir name>_0.mcap` in `dir`, and later files of a split are
+    /// created there as `<dir name>_<n>.mcap`.
     #[doc(hidden)]
     pub fn start(
         cfg: &RecordConfig,
@@ -272,10 +276,7 @@ impl Recorder {
             topics: BTreeMap::new(),
             bounds: None,
             files: vec![writer::FileStats {
-                name: mcap_path
-                    .file_name()
-                    .map(|s| s.to_string_lossy().into_owned())
-                    .unwrap_or_default(),
+                name: files.name(0),
                 bounds: None,
                 count: 0,
             }],
@@ -341,8 +342,14 @@ impl Recorder {
         });
         let qos_yaml = qos_profiles_yaml(&[*qos]);
         let mut inner = self.inner.lock().map_err(|_| RecordError::WriterPanicked)?;
-        let w = inner.writer.as_mut().ok_or(RecordError::Finished)?;
-        let e = mcap_err(&self.mcap_path);
+        let current = self.dir.join(&inner.files.last().expect("a file is open").name);
+        let Some(w) = inner.writer.as_mut() else {
+            return Err(match self.shared.error.lock().ok().and_then(|e| e.clone()) {
+                Some(e) => RecordError::Stopped(e),
+                None => RecordError::Finished,
+            });
+        };
+        let e = mcap_err(&current);
         let schema_id = w.add_schema(ros_type_name, "ros2msg", text.as_bytes()).map_err(&e)?;
         let mut md = BTreeMap::new();
         md.insert("offered_qos_profiles".to_string(), qos_yaml.clone());

@@ -14,8 +14,18 @@ struct Header {
     frame_id: String,
 }
 #[derive(Serialize, serde::Deserialize, Debug, PartialEq, Clone)]
-struct Clock {
+pub(super) struct Clock {
     clock: Time,
+}
+impl Clock {
+    pub(super) fn at_ms(ms: u32) -> Self {
+        Clock {
+            clock: Time {
+                sec: (ms / 1000) as i32,
+                nanosec: (ms % 1000) * 1_000_000,
+            },
+        }
+    }
 }
 #[derive(Serialize, serde::Deserialize, Debug, PartialEq, Clone)]
 pub(super) struct PoseStamped {

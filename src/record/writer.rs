@@ -3,7 +3,8 @@
 //! started when the current one reaches `max_bagfile_duration` or `max_bagfile_size`, as
 //! rosbag2 splits bags. A closed file is complete on its own (summary, schemas, channels, the
 //! configuration record), and what the writer keeps in memory for the summary (one chunk index
-//! per chunk) is freed with it, so a recording of any length holds a bounded amount of memory.
+//! per chunk) is freed with it: with a limit set, that memory no longer grows with the length
+//! of the recording (what remains per file is its entry in metadata.yaml, about 150 bytes).
 
 use super::metadata::MetaWriter;
 use super::{RecordConfig, RecordSummary, Shared, Sink};
@@ -93,8 +94,10 @@ pub(super) struct Files {
     /// ns of log time a file may span, bytes it may hold; 0 = no limit
     max_ns: u64,
     max_bytes: u64,
-    /// bytes written to the current file
+    /// bytes written to the current file, and how many of them are its header and
+    /// configuration record (the size rule counts what comes after)
     bytes: Arc<AtomicU64>,
+    header_bytes: AtomicU64,
 }
 
 fn new_file(path: &Path) -> std::io::Result<Box<dyn Sink>> {
@@ -121,6 +124,7 @@ impl Files {
             max_ns: (cfg.max_bagfile_duration * 1e9).round() as u64,
             max_bytes: cfg.max_bagfile_size,
             bytes: Arc::new(AtomicU64::new(0)),
+            header_bytes: AtomicU64::new(0),
         }
     }
 
@@ -161,18 +165,27 @@ impl Files {
             metadata: meta,
         })?;
         w.flush()?;
+        self.header_bytes
+            .store(self.bytes.load(Ordering::Relaxed), Ordering::Relaxed);
         Ok(w)
     }
 
-    /// Whether a message logged at `log` goes to a new file: the current one spans
-    /// `max_bagfile_duration` from its first message, or holds `max_bagfile_size` bytes.
+    /// Whether a message logged at `log` goes to a new file: it comes more than
+    /// `max_bagfile_duration` after the current file's first message (rosbag2's
+    /// `should_split_bagfile` compares with `>` too), or the current file holds
+    /// `max_bagfile_size` bytes of chunks after its header and configuration record.
     fn due(&self, current: &FileStats, log: u64) -> bool {
-        let by_time = self.max_ns > 0
-            && current
-                .bounds
-                .is_some_and(|(a, _)| log.saturating_sub(a) >= self.max_ns);
-        let by_size = self.max_bytes > 0 && current.count > 0 && self.bytes.load(Ordering::Relaxed) >= self.max_bytes;
+        let by_time = self.max_ns > 0 && current.bounds.is_some_and(|(a, _)| log.saturating_sub(a) > self.max_ns);
+        let written = self.bytes.load(Ordering::Relaxed) - self.header_bytes.load(Ordering::Relaxed);
+        let by_size = self.max_bytes > 0 && current.count > 0 && written >= self.max_bytes;
         by_time || by_size
+    }
+
+    pub(super) fn name(&self, n: usize) -> String {
+        self.path(n)
+            .file_name()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
     }
 }
 
@@ -212,31 +225,28 @@ fn close_file(g: &mut Inner, shared: &Shared, meta: &MetaWriter, last: bool) -> 
 }
 
 /// Closes the current file and opens the next, with every channel registered again under the
-/// same schema and channel ids (the handles given out stay valid).
+/// same schema and channel ids (the handles given out stay valid). A file once created is
+/// listed in metadata.yaml even if writing its header then fails.
 fn rotate(g: &mut Inner, shared: &Shared, meta: &MetaWriter, files: &Files) -> Result<(), String> {
-    let name = |n: usize| files.path(n).display().to_string();
+    let path = |n: usize| files.path(n).display().to_string();
     let n = g.files.len();
-    close_file(g, shared, meta, false).map_err(|e| format!("finishing {}: {e}", name(n - 1)))?;
-    let sink = files.create(n).map_err(|e| format!("creating {}: {e}", name(n)))?;
-    let mut w = files.writer(sink).map_err(|e| format!("writing {}: {e}", name(n)))?;
+    close_file(g, shared, meta, false).map_err(|e| format!("finishing {}: {e}", path(n - 1)))?;
+    let sink = files.create(n).map_err(|e| format!("creating {}: {e}", path(n)))?;
+    g.files.push(FileStats {
+        name: files.name(n),
+        bounds: None,
+        count: 0,
+    });
+    let mut w = files.writer(sink).map_err(|e| format!("writing {}: {e}", path(n)))?;
     for (&id, t) in &g.topics {
         w.add_schema_with_id(t.schema_id, &t.type_name, "ros2msg", t.schema_text.as_bytes())
             .and_then(|_| w.add_channel_with_id(id, t.schema_id, &t.name, "cdr", &t.channel_metadata))
-            .map_err(|e| format!("writing {}: {e}", name(n)))?;
+            .map_err(|e| format!("writing {}: {e}", path(n)))?;
     }
     for t in g.topics.values_mut() {
         t.file_count = 0;
     }
     g.writer = Some(w);
-    g.files.push(FileStats {
-        name: files
-            .path(n)
-            .file_name()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default(),
-        bounds: None,
-        count: 0,
-    });
     Ok(())
 }
 
@@ -257,19 +267,25 @@ fn extend(bounds: &mut Option<(u64, u64)>, t: u64) {
 }
 
 /// Writes one message to the current file (splitting first if due); false if it was lost.
-fn write_msg(g: &mut Inner, shared: &Shared, meta: &MetaWriter, files: &Files, msg: (u16, u64, u64, &[u8])) {
+fn write_msg(g: &mut Inner, shared: &Shared, meta: &MetaWriter, files: &Files, msg: (u16, u64, u64, &[u8])) -> bool {
     let (ch, log, publish, data) = msg;
-    let current = g.files.last().expect("a file is open");
-    if files.due(current, log) {
+    // after a write error nothing is written, and no new file is tried
+    if !shared.failed.load(Ordering::Acquire) && files.due(g.files.last().expect("a file is open"), log) {
         let n = g.files.len();
         match rotate(g, shared, meta, files) {
-            Ok(()) => tracing::info!("recording: split, now writing {}", files.path(n).display()),
+            Ok(()) => {
+                tracing::info!("recording: split, now writing {}", files.path(n).display());
+                // list the new file at once, so a kill before the next chunk close leaves it listed
+                if let Err(e) = meta.write(g, shared, false) {
+                    tracing::warn!("rewriting {}/metadata.yaml: {e}", meta.dir.display());
+                }
+            }
             Err(e) => set_error(shared, e),
         }
     }
     if shared.failed.load(Ordering::Acquire) {
         shared.lost.fetch_add(1, Ordering::Relaxed);
-        return;
+        return false;
     }
     let Inner {
         writer,
@@ -302,10 +318,12 @@ fn write_msg(g: &mut Inner, shared: &Shared, meta: &MetaWriter, files: &Files, m
             extend(&mut file.bounds, log);
             file.count += 1;
             shared.written.fetch_add(1, Ordering::Relaxed);
+            true
         }
         Err(e) => {
             shared.lost.fetch_add(1, Ordering::Relaxed);
             set_error(shared, format!("writing {}: {e}", meta.dir.join(&file.name).display()));
+            false
         }
     }
 }
@@ -344,9 +362,7 @@ pub(super) fn writer_thread(
                     break;
                 }
                 Cmd::Msg { ch, log, publish, data } => {
-                    let written = shared.written.load(Ordering::Relaxed);
-                    write_msg(&mut g, &shared, &meta, &files, (ch, log, publish, &data));
-                    if shared.written.load(Ordering::Relaxed) > written {
+                    if write_msg(&mut g, &shared, &meta, &files, (ch, log, publish, &data)) {
                         chunk_since.get_or_insert_with(Instant::now);
                     }
                 }

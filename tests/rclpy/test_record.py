@@ -153,18 +153,23 @@ def test_a_split_bag_reads_across_its_files(tmp_path):
     bag = tmp_path / "bag"
     files = sorted(bag.glob("*.mcap"))
     assert [f.name for f in files] == ["bag_0.mcap", "bag_1.mcap", "bag_2.mcap"]
-    per_file, stamps = [], []
-    for i, path in enumerate(files):
+    per_file, stamps, firsts = [], [], []
+    for path in files:
         with open(path, "rb") as f:
             reader = make_reader(f, decoder_factories=[DecoderFactory()], validate_crcs=True)
             summary = reader.get_summary()
             assert {c.topic for c in summary.channels.values()} == {HEIGHTS, LOADS}
-            times = [msg.log_time for _, _, msg, _ in reader.iter_decoded_messages()]
+            # in file order, which is write order
+            times = [msg.log_time for _, _, msg, _ in reader.iter_decoded_messages(log_time_order=False)]
             meta = {m.name: m.metadata for m in reader.iter_metadata()}
         assert "ros__parameters" in meta["slosh_config"]["config_yaml"]
         assert summary.statistics.message_count == len(times) > 0
-        # the file holds the log times [i, i + 1) s
-        assert i * 10**9 <= min(times) and max(times) < (i + 1) * 10**9, (path, min(times), max(times))
+        # rosbag2's rule: a file spans at most 1 s from its earliest message, and the next file
+        # starts with the first message more than 1 s after that (1 us of slack: the two
+        # topics' stamps of one output time differ by rounding, a few ns)
+        assert max(times) - min(times) <= 10**9 + 1000, (path, min(times), max(times))
+        assert not firsts or times[0] - firsts[-1] > 10**9 - 1000, (path, times[0], firsts[-1])
+        firsts.append(min(times))
         per_file.append(len(times))
         stamps += times
     info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
