@@ -179,10 +179,13 @@ def check(out, rx, rx_data, rss, events, minutes, shutdown, base_s, a):
     peak = max((kb for t, kb in samples if t >= base[0]), default=None)
     growth = (end[1] - base[1]) / base[1] if base[1] else float("nan")
     # the same instants split into anonymous and file-backed (code) pages, where recorded
-    parts = {t: (an, fi) for t, an, fi in rx_data.get("rss_parts", []) if an and fi}
+    parts = [(t, an, fi) for t, an, fi in rx_data.get("rss_parts", []) if an and fi]
     split = ""
-    if base[0] in parts and end[0] in parts:
-        (a0, f0), (a1, f1) = parts[base[0]], parts[end[0]]
+    if parts and base[1]:
+        # the part samples nearest to the baseline and to the end (the last RSS sample, taken at
+        # shutdown, has none of its own)
+        _, a0, f0 = min(parts, key=lambda p: abs(p[0] - base[0]))
+        _, a1, f1 = min(parts, key=lambda p: abs(p[0] - end[0]))
         split = (f"; anonymous {a0 / 1024:.1f} -> {a1 / 1024:.1f} MB ({100 * (a1 - a0) / base[1]:+.2f} % of the "
                  f"baseline RSS), file-backed {f0 / 1024:.1f} -> {f1 / 1024:.1f} MB")
     crit.append(criterion("rss_growth", growth <= RSS_GROWTH,

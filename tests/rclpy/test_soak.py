@@ -69,13 +69,14 @@ def soak(tmp_path_factory):
     return run_soak(tmp_path_factory, "soak", MINUTES)
 
 
-# A known failure, with its measured values (README "Soak and faults"): RSS grew 9.3 % in the
-# 3-min form (21.9 MB at 90 s -> 24.0 MB, clean-clone CI 2026-12-18) and 11.8 % in 60 min. No
-# leak: the live heap came back after each fault; what stays is mimalloc's retention after the
-# 10 kHz burst (+1.6 MB) and the MCAP chunk index (~290 B/s). Not strict: a run without the
-# retention passes.
-RSS_KNOWN = pytest.mark.xfail(reason="RSS growth above 5 % (3 min: +9.3 %; 60 min: +11.8 %, +12.5 %): allocator "
-                              "retention after the burst and the MCAP chunk index, not a leak", strict=False)
+# A known failure, with its measured values (README "Soak and faults"). Before the split bags,
+# mimalloc's prompt purge and the 128 KiB chunks (2026-12-18, fourth session): +9.3 % in the
+# 3-min form, +12.5 % in 60 min. After them: +5.32 % in 60 min (19.5 -> 20.5 MB, all of it
+# anonymous memory, the live heap +0.2 MB): allocator retention after the burst (+0.4 MB) and
+# the stuck reader's window (+0.35 MB), not a leak. Not strict: a run that stays within 5 %
+# passes.
+RSS_KNOWN = pytest.mark.xfail(reason="RSS growth above 5 % (60 min: +5.32 %, was +12.5 %): allocator retention "
+                              "after the burst and the stuck reader's window, not a leak", strict=False)
 
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=RSS_KNOWN) if n == "rss_growth" else n for n in EXPECTED])
