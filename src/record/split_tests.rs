@@ -28,6 +28,18 @@ fn read_file(path: &Path) -> (mcap::Summary, Vec<Msg>) {
     (summary, msgs)
 }
 
+/// A recorder on `<tmp>/bag` with `cfg(dir)` changed by `with`, and its "/p" channel.
+fn open(
+    config_yaml: &str,
+    with: impl FnOnce(RecordConfig) -> RecordConfig,
+) -> (tempfile::TempDir, PathBuf, Recorder, ChannelHandle) {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("bag");
+    let rec = Recorder::open(&with(cfg(&dir)), config_yaml).unwrap();
+    let ch = pose_channel(&rec);
+    (tmp, dir, rec, ch)
+}
+
 /// Writes pose `k` at log time `log_ns(k)` for k in 0..n to `ch`, pausing now and then so the
 /// queue never fills, and finishes.
 fn write_poses(rec: Recorder, ch: ChannelHandle, n: u32, log_ns: impl Fn(u32) -> u64) -> RecordSummary {
@@ -51,14 +63,10 @@ fn names(s: &RecordSummary) -> Vec<String> {
 
 #[test]
 fn a_duration_split_gives_complete_files_that_hold_every_message_once() {
-    let tmp = tempfile::tempdir().unwrap();
-    let dir = tmp.path().join("bag");
-    let c = RecordConfig {
+    let (_tmp, dir, rec, ch) = open("cfg: 1\n", |c| RecordConfig {
         max_bagfile_duration: 1.0,
-        ..cfg(&dir)
-    };
-    let rec = Recorder::open(&c, "cfg: 1\n").unwrap();
-    let ch = pose_channel(&rec);
+        ..c
+    });
     // 3500 messages 1 ms apart in log time
     let s = write_poses(rec, ch, 3500, |k| k as u64 * 1_000_000);
     assert!(s.error.is_none(), "{:?}", s.error);
@@ -121,14 +129,10 @@ fn a_duration_split_gives_complete_files_that_hold_every_message_once() {
 
 #[test]
 fn a_channel_registered_after_a_split_keeps_its_id_in_later_files_only() {
-    let tmp = tempfile::tempdir().unwrap();
-    let dir = tmp.path().join("bag");
-    let c = RecordConfig {
+    let (_tmp, _dir, rec, p) = open("", |c| RecordConfig {
         max_bagfile_duration: 1.0,
-        ..cfg(&dir)
-    };
-    let rec = Recorder::open(&c, "").unwrap();
-    let p = pose_channel(&rec);
+        ..c
+    });
     let h = rec.handle();
     let clock = |k: u32| cdr(&super::tests::Clock::at_ms(k));
     // poses at 0..=1500 ms; "/clock" registered once the first split has happened
@@ -187,14 +191,10 @@ fn a_channel_registered_after_a_split_keeps_its_id_in_later_files_only() {
 
 #[test]
 fn a_failed_split_stops_the_recording_once_and_keeps_what_was_written() {
-    let tmp = tempfile::tempdir().unwrap();
-    let dir = tmp.path().join("bag");
-    let c = RecordConfig {
+    let (_tmp, dir, rec, ch) = open("", |c| RecordConfig {
         max_bagfile_duration: 1.0,
-        ..cfg(&dir)
-    };
-    let rec = Recorder::open(&c, "").unwrap();
-    let ch = pose_channel(&rec);
+        ..c
+    });
     // something else already holds the next file's name: the split cannot create it
     std::fs::write(dir.join("bag_1.mcap"), b"not ours").unwrap();
     let s = write_poses(rec, ch, 3000, |k| k as u64 * 1_000_000);
@@ -221,17 +221,13 @@ fn a_failed_split_stops_the_recording_once_and_keeps_what_was_written() {
 
 #[test]
 fn a_size_split_bounds_each_file() {
-    let tmp = tempfile::tempdir().unwrap();
-    let dir = tmp.path().join("bag");
-    let c = RecordConfig {
+    let (_tmp, dir, rec, ch) = open("", |c| RecordConfig {
         max_bagfile_duration: 0.0,
         max_bagfile_size: 8192,
         chunk_size: 1024,
         compression: "none".into(),
-        ..cfg(&dir)
-    };
-    let rec = Recorder::open(&c, "").unwrap();
-    let ch = pose_channel(&rec);
+        ..c
+    });
     let s = write_poses(rec, ch, 2000, |k| k as u64);
     assert!(s.error.is_none(), "{:?}", s.error);
     assert!(s.files.len() >= 5, "{} files", s.files.len());
@@ -259,14 +255,10 @@ fn a_size_split_bounds_each_file() {
 
 #[test]
 fn without_a_limit_the_bag_is_one_file() {
-    let tmp = tempfile::tempdir().unwrap();
-    let dir = tmp.path().join("bag");
-    let c = RecordConfig {
+    let (_tmp, dir, rec, ch) = open("", |c| RecordConfig {
         max_bagfile_duration: 0.0,
-        ..cfg(&dir)
-    };
-    let rec = Recorder::open(&c, "").unwrap();
-    let ch = pose_channel(&rec);
+        ..c
+    });
     // an hour of log time, 1 s apart
     let s = write_poses(rec, ch, 3600, |k| k as u64 * 1_000_000_000);
     assert_eq!(s.files, [dir.join("bag_0.mcap")]);
