@@ -68,13 +68,17 @@ const MI_OPTION_PURGE_DELAY: libmimalloc_sys::mi_option_t = 15;
 /// `mi_option_set` is not thread safe: call this at the start of `main`, before any other
 /// thread exists.
 pub unsafe fn purge_promptly() {
-    let set_by_env = ["MIMALLOC_PURGE_DELAY", "MIMALLOC_RESET_DELAY"]
-        .iter()
-        .any(|k| std::env::var_os(k).is_some());
-    if !set_by_env {
+    if !purge_delay_set_by_env() {
         // SAFETY: the caller guarantees no other thread exists
         unsafe { libmimalloc_sys::mi_option_set(MI_OPTION_PURGE_DELAY, 0) };
     }
+}
+
+/// Whether the environment sets mimalloc's purge delay (its current or its old name).
+fn purge_delay_set_by_env() -> bool {
+    ["MIMALLOC_PURGE_DELAY", "MIMALLOC_RESET_DELAY"]
+        .iter()
+        .any(|k| std::env::var_os(k).is_some())
 }
 
 /// mimalloc's purge delay now, ms.
@@ -106,10 +110,7 @@ mod tests {
 
     #[test]
     fn the_option_index_is_the_purge_delay() {
-        if ["MIMALLOC_PURGE_DELAY", "MIMALLOC_RESET_DELAY"]
-            .iter()
-            .any(|k| std::env::var_os(k).is_some())
-        {
+        if purge_delay_set_by_env() {
             return; // set by the environment: nothing to tell the index by
         }
         // 1000 ms is purge_delay's default in mimalloc v3; its neighbours in the enum default
