@@ -36,6 +36,9 @@ pub struct CellGrid {
     nz: usize,
     cell_start: Vec<u32>,
     sorted: Vec<u32>,
+    /// The points' coordinates in `sorted` order, so that a scan reads them contiguously.
+    sx: Vec<f64>,
+    sz: Vec<f64>,
     cell_of: Vec<u32>,
 }
 
@@ -65,9 +68,14 @@ impl CellGrid {
         }
         let mut fill: Vec<u32> = self.cell_start[..ncell].to_vec();
         self.sorted.resize(n, 0);
+        self.sx.resize(n, 0.0);
+        self.sz.resize(n, 0.0);
         for i in 0..n {
             let c = self.cell_of[i] as usize;
-            self.sorted[fill[c] as usize] = i as u32;
+            let k = fill[c] as usize;
+            self.sorted[k] = i as u32;
+            self.sx[k] = x[i];
+            self.sz[k] = z[i];
             fill[c] += 1;
         }
     }
@@ -117,7 +125,8 @@ impl CellGrid {
             .map(move |gz| gz * self.nx + lo..gz * self.nx + hi + 1)
     }
 
-    /// Calls `f(j, r²)` for every point j ≠ i within `radius` of point i of `x`, `z`.
+    /// Calls `f(j, r²)` for every point j ≠ i within `radius` of point i of `x`, `z`, the
+    /// points the grid was built from (the scan reads the grid's copy of their coordinates).
     #[inline]
     pub fn visit<F: FnMut(usize, f64)>(&self, x: &[f64], z: &[f64], i: usize, radius: f64, mut f: F) {
         if self.sorted.is_empty() {
@@ -131,15 +140,13 @@ impl CellGrid {
                 self.cell_start[cells.start] as usize,
                 self.cell_start[cells.end] as usize,
             );
-            for &j in &self.sorted[lo..hi] {
-                let j = j as usize;
-                if j == skip {
-                    continue;
-                }
-                let dx = x[j] - px;
-                let dz = z[j] - pz;
+            let (ids, xs, zs) = (&self.sorted[lo..hi], &self.sx[lo..hi], &self.sz[lo..hi]);
+            for k in 0..ids.len() {
+                let dx = xs[k] - px;
+                let dz = zs[k] - pz;
                 let r2 = dx * dx + dz * dz;
-                if r2 < r2max {
+                let j = ids[k] as usize;
+                if r2 < r2max && j != skip {
                     f(j, r2);
                 }
             }

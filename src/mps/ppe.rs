@@ -468,22 +468,31 @@ impl Solver {
         });
         let mat = &mut w.mat;
         mat.diag.clear();
-        mat.start.clear();
-        mat.col.clear();
-        mat.val.clear();
-        mat.start.push(0);
+        mat.diag.extend(rows.iter().map(|r| r.0));
         w.rhs.clear();
+        w.rhs.extend(rows.iter().map(|r| r.1));
         w.rhs_d.clear();
-        for (i, &(d, r, rd, k)) in rows.iter().enumerate() {
-            mat.diag.push(d);
-            w.rhs.push(r);
-            w.rhs_d.push(rd);
-            for &(cidx, v) in &slices[i][..k] {
-                mat.col.push(cidx);
-                mat.val.push(v);
+        w.rhs_d.extend(rows.iter().map(|r| r.2));
+        mat.start.clear();
+        mat.start.push(0);
+        let mut end = 0;
+        mat.start.extend(rows.iter().map(|r| {
+            end += r.3;
+            end
+        }));
+        // the rows are compacted in parallel: an entry-by-entry serial copy was 6 % of the
+        // wall time of a Molin step at dx 0.02 on two threads (perf)
+        mat.col.resize(end, 0);
+        mat.val.resize(end, 0.0);
+        let mut cols = neighbours::split_rows(&mut mat.col, &mat.start);
+        let mut vals = neighbours::split_rows(&mut mat.val, &mat.start);
+        let slices = &slices;
+        par::for_each2(&mut cols, &mut vals, |i, c, v| {
+            for (t, &(cidx, x)) in slices[i][..c.len()].iter().enumerate() {
+                c[t] = cidx;
+                v[t] = x;
             }
-            mat.start.push(mat.col.len());
-        }
+        });
         aggregates(
             &w.ax[..nf],
             &w.az[..nf],
