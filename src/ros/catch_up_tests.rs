@@ -215,3 +215,80 @@ fn a_jump_in_the_input_skips_once_and_the_linear_comparison_does_not_span_it() {
     assert_eq!(compared(&mut r), "5");
     assert_eq!(r.sl.compare.missed, 0);
 }
+
+/// The largest departure of a message's F_z from the mean of its two neighbours, N: what a
+/// skip that leaves a short step puts into the loads (README "Time"), not the sloshing, which
+/// moves F_z smoothly.
+fn fz_spike(loads: &[WrenchStamped]) -> f64 {
+    let fz: Vec<f64> = loads.iter().map(|w| w.wrench.force.z).collect();
+    fz.windows(3)
+        .map(|w| (w[1] - 0.5 * (w[0] + w[2])).abs())
+        .fold(0.0, f64::max)
+}
+
+/// The test case rolled by θ = 2° (1 − cos ωt), ω = 1 rad/s, about the platform origin, its
+/// water's centroid on the roll axis (mount.xyz [-0.3, 0, 0]), fed 6 ms of samples per turn of
+/// the loop while each turn steps at most 2 ms: a real-time factor of 1/3, as
+/// tests/rclpy/test_lag.py's Molin case on the 2-core machine. Returns the loads after the
+/// first second of input and the skips.
+///
+/// Why ω = 1 rad/s: the skips compress the motion's time line by the real-time factor, so the
+/// water is rolled at about 3 rad/s, below its first mode (6.3 rad/s). At ω = 2 rad/s it is
+/// rolled near that mode; the sloshing grows (F_z swung by up to 6.5 % of the weight
+/// within 6 s, README "Time"), which this test is not about.
+fn rolled_at_a_third_of_real_time(max_lag: f64, turns: usize) -> (Vec<WrenchStamped>, u64) {
+    let (cfg, mut np) = config(&[("mount.xyz", serde_yaml_ng::from_str("[-0.3, 0.0, 0.0]").unwrap())]);
+    np.output.max_lag = max_lag;
+    let mut r = Rig::new(cfg, np);
+    let (amp, w) = (2f64.to_radians(), 1.0);
+    for k in 0..turns {
+        let t = k as f64 * 0.006;
+        let th = amp * (1.0 - (w * t).cos());
+        r.input.push(In::Sample(Sample::Twist {
+            t,
+            v: [0.0; 3],
+            w: [0.0, amp * w * (w * t).sin(), 0.0],
+        }));
+        r.input.push(In::Sample(Sample::Pose {
+            t,
+            p: [0.0; 3],
+            q: [0.0, (0.5 * th).sin(), 0.0, (0.5 * th).cos()],
+        }));
+        r.newest = t;
+        r.sl.turn(&r.input, &r.out, &r.live);
+    }
+    r.collect();
+    let from = BASE_NS + 1_000_000_000;
+    let loads = r
+        .loads
+        .into_iter()
+        .filter(|m| m.header.stamp.to_nanos() > from)
+        .collect();
+    (loads, r.sl.skips_total.count)
+}
+
+/// Skips on whole steps leave no spike in F_z: under a skip every 0.25 s simulated, no message
+/// departs from the mean of its neighbours by more than 0.5 % of the weight (measured 0.29 %: the
+/// water rings after each jump in the motion; 0.10 % for the same input without skips). The
+/// short step that skipping to the input's own stamp left put 2.4 % there (Molin dx 0.02,
+/// examples/skip_loads.rs) and 10–14 % in the node.
+#[test]
+fn a_rolled_tank_skipped_on_whole_steps_has_no_spike_in_f_z() {
+    let (quiet, none) = rolled_at_a_third_of_real_time(0.0, 1500);
+    let (skipped, n) = rolled_at_a_third_of_real_time(0.5, 1500);
+    assert_eq!(none, 0);
+    assert!(n >= 5, "{n} skips");
+    assert!(
+        quiet.len() >= 50 && skipped.len() >= 50,
+        "{} {}",
+        quiet.len(),
+        skipped.len()
+    );
+    let (a, b) = (fz_spike(&quiet) / WEIGHT, fz_spike(&skipped) / WEIGHT);
+    assert!(
+        b <= 0.005,
+        "spike {:.3} % with skips, {:.3} % without",
+        100.0 * b,
+        100.0 * a
+    );
+}

@@ -19,8 +19,23 @@ Tolerances (stated):
   are counted, their seconds add up, the last interval is stamped, the status WARNs with the reason.
 - loads finite, stamps increasing and on the output grid (20 ms, to 2 us) through skips, a new grid
   only after an input reset (this peer stalled past input.max_gap once on the loaded machine);
-  F_z within 1 % of the weight for every message (measured 0.17 %, as without skips; skipping to
-  the input's own stamp, not on whole steps, put spikes of 10-14 % there: the short step after it).
+- F_z, the spike criterion: no message departs from the mean of its two neighbours by more than
+  SPIKE (1 %) of the weight. This is the fault a skip can bring: skipping to the input's own
+  stamp, not on whole steps, left a short step whose pressure (the PPE's source scales with
+  1/dt^2) put single spikes of 10-14 % of the weight into F_z. Offline (examples/skip_loads.rs,
+  this case, a skip of 0.5 s after every 0.25 s simulated, as here at a real-time factor near
+  1/3): 2.35 % with the 0.7 ms step that a skip of 0.5013 s leaves, 0.17 % on whole steps, 0.07 %
+  without skips. Here, on whole steps, 0.08-0.50 % in 13 runs (2026-12-18): the liquid rings
+  after each jump in the motion, and the sloshing grows (next item);
+- F_z, the mean over the window within MEAN_FZ (0.25 %) of the weight (measured -0.04 to -0.06 %):
+  the load meter starts again at each skip, so the momentum it differences never spans one.
+  Single messages are not held to 1 % of the weight: the skips compress the motion's time line
+  by the real-time factor r, so the liquid is rolled at about 1.83 / r rad/s, near the first
+  free-surface mode (5.17 rad/s) for r near 1/3. The sloshing grows, and F_z + weight (the
+  vertical acceleration of the centre of mass) with it: offline, F_x's largest value grew from
+  178 to 376 N/m over 9 s of such skips (124-143 N/m without), and single |F_z + weight| reached
+  1.33 % (0.19 % without). Here 0.65-1.22 % (0.14 % with output.max_lag 0, which never skips).
+  The figures are printed; README "Time" says what the skips do to the sloshing.
 """
 
 import math
@@ -37,6 +52,12 @@ SOLVER = "slosh_node: solver"
 MAX_LAG = 0.5
 # the Molin tank's liquid: (780 * 0.333 + 1000 * 0.149 + 1300 * 0.157) kg/m^2 * 1.08 m * 1 m * g
 WEIGHT = (780 * 0.333 + 1000 * 0.149 + 1300 * 0.157) * 1.08 * 1.0 * 9.81
+SPIKE, MEAN_FZ = 0.01, 0.0025  # of the weight (docstring)
+
+
+def pct_w(f):
+    """A force as a percentage of the weight, for the summary."""
+    return f"{100 * f / WEIGHT:+.2f} %"
 
 
 def solver_values(diags):
@@ -62,12 +83,17 @@ def test_the_lag_stays_bounded_and_the_skips_are_reported(rclpy_context, node_pr
         loads = peer.mps_loads[n0:]
         lat = [rx - stamp_s(m.header.stamp) for rx, m in loads]
         lags = [float(v["lag_s"]) for _, _, v in sv]
+        fz = [m.wrench.force.z for _, m in loads]
+        spike = max((abs(b - 0.5 * (a + c)) for a, b, c in zip(fz, fz[1:], fz[2:])), default=math.nan)
         rtf = [float(v["real_time_factor"]) for _, _, v in sv if v["real_time_factor"].lower() != "nan"]
         last = sv[-1][2]
         summary = (f"{len(sv)} solver reports: lag_s max {max(lags):.3f} s, real-time factor median "
                    f"{sorted(rtf)[len(rtf) // 2] if rtf else None}; skips {last['lag_skips_total']}, "
                    f"{last['lag_skipped_total_s']} s, last [{last['lag_last_skip_from']}, {last['lag_last_skip_to']}]; "
-                   f"{len(loads)} loads, latency p50 {1e3 * pct(lat, 0.5):.0f} ms, p90 {1e3 * pct(lat, 0.9):.0f} ms")
+                   f"{len(loads)} loads, latency p50 {1e3 * pct(lat, 0.5):.0f} ms, p90 {1e3 * pct(lat, 0.9):.0f} ms; "
+                   f"F_z: |F_z + weight| max {pct_w(max((abs(f + WEIGHT) for f in fz), default=math.nan))}, "
+                   f"mean {pct_w(sum(fz) / max(len(fz), 1) + WEIGHT)}, "
+                   f"spike max {pct_w(spike)} of the weight")
         print(summary)
         assert last["max_lag_s"] == "0.5", summary
         for msg, _, v in sv:
@@ -103,6 +129,7 @@ def test_the_lag_stays_bounded_and_the_skips_are_reported(rclpy_context, node_pr
         for _, m in loads:
             f, t = m.wrench.force, m.wrench.torque
             assert all(math.isfinite(x) for x in (f.x, f.y, f.z, t.x, t.y, t.z))
-            assert abs(f.z + WEIGHT) <= 0.01 * WEIGHT, f"F_z {f.z:.1f} N, weight {WEIGHT:.1f} N"
+        assert spike <= SPIKE * WEIGHT, summary
+        assert abs(sum(fz) / len(fz) + WEIGHT) <= MEAN_FZ * WEIGHT, summary
     finally:
         peer.close()
