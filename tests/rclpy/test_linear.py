@@ -117,9 +117,18 @@ def test_linear_loads_follow_the_newest_pose_within_20_ms(rclpy_context, node_pr
         assert peer.run_at_100hz(lambda: peer.lin_loads and peer.mps_loads, 30, roll), node_log(proc)
         n0, m0, t0 = len(peer.lin_loads), len(peer.mps_loads), time.time()
         assert peer.run_at_100hz(lambda: time.time() - t0 > 11.0, 30, roll), node_log(proc)
-        # the diagnostics of the end of the run (one more period)
+        # the diagnostics of the end of the run: one more period, and one whose window compared an
+        # output. The MPS skips at this case's real-time factor (README "Time") and each skip
+        # starts the window again, so a period that ends soon after a skip has compared none and
+        # reports NaN (one CI run in several; skips every ~0.7 s, an MPS output every ~70 ms)
         n_diag = len(peer.diags)
-        assert peer.run_at_100hz(lambda: len(peer.diags) > n_diag, 5, roll), node_log(proc)
+
+        def compared():
+            st = peer.linear_status()
+            v = {kv.key: kv.value for kv in st.values} if st else {}
+            return len(peer.diags) > n_diag and int(v.get("linear_rms_compared_outputs", "0")) > 0
+
+        assert peer.run_at_100hz(compared, 10, roll), node_log(proc)
         assert proc.poll() is None, node_log(proc)
         win = peer.lin_loads[n0:]
         span = stamp_s(win[-1][1].header.stamp) - stamp_s(win[0][1].header.stamp)
