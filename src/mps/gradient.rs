@@ -174,16 +174,17 @@ impl Solver {
         out
     }
 
-    /// The correction `u = u* + kick`, `r = r* + Δt (kick + shift)`; u*'s buffers go back to
-    /// the work arrays for the next step.
+    /// The correction `u = u* + kick`, `r = r* + Δt (θ·kick + shift)` (θ =
+    /// `Params::position_correction`); u*'s buffers go back to the work arrays for the next step.
     pub(super) fn correct(&mut self, star: Star, kick: &[[f64; 2]], shift: &[[f64; 2]], dt: f64) {
+        let th = self.params.position_correction;
         let p = &mut self.particles;
         for i in 0..p.len() {
             let (du, dw) = (kick[i][0], kick[i][1]);
             p.u[i] = star.u[i] + du;
             p.w[i] = star.w[i] + dw;
-            p.x[i] = star.x[i] + dt * (du + shift[i][0]);
-            p.z[i] = star.z[i] + dt * (dw + shift[i][1]);
+            p.x[i] = star.x[i] + dt * (th * du + shift[i][0]);
+            p.z[i] = star.z[i] + dt * (th * dw + shift[i][1]);
         }
         self.w.ustar = star.u;
         self.w.wstar = star.w;

@@ -38,6 +38,19 @@ impl Moments {
         self.sxz += a * a * xi * zeta * g;
         self.szz += (a * a * zeta * zeta - a) * g;
     }
+
+    /// The sums over the points of both.
+    #[inline(always)]
+    pub fn plus(&self, o: &Moments) -> Moments {
+        Moments {
+            s: self.s + o.s,
+            sx: self.sx + o.sx,
+            sz: self.sz + o.sz,
+            sxx: self.sxx + o.sxx,
+            sxz: self.sxz + o.sxz,
+            szz: self.szz + o.szz,
+        }
+    }
 }
 
 /// Derivatives (f, fx, fz, fxx, fxz, fzz) of the quotient f = N/D.
@@ -125,39 +138,42 @@ pub(super) fn tension_force(
     if !has_free_surface && !maybe.iter().any(|&t| t) {
         return [0.0; 2];
     }
-    let mut touches = [false; 2];
     let a = 18.0 / (rs * rs);
-    let g0 = gauss(0.0, rs);
-    // Gaussian sums: per interface the colour's numerator and denominator (the own phase and
-    // the partner), and over all points for the free surface's void fraction
-    let mut num = [Moments::default(); 2];
-    let mut den = [Moments::default(); 2];
-    let mut all = Moments::default();
-    for d in den.iter_mut() {
-        d.add(g0, 0.0, 0.0, a);
-    }
-    all.add(g0, 0.0, 0.0, a);
+    // One Gaussian sum per colour class, one `add` per point: the own phase (with the point
+    // itself), each partner phase, and the rest. Interface k's colour has its partner's sum as
+    // numerator and own + partner as denominator; the void fraction takes all four (Eq. 12).
+    // Summing each point straight into up to five sums was slower (measured with `slosh bench`
+    // on one thread: 3 % of the Molin step at dx 0.02).
+    let partner: [Option<u8>; 2] = std::array::from_fn(|k| mine.get(k).and_then(|m| m.1));
+    let mut own = Moments::default();
+    own.add(gauss(0.0, rs), 0.0, 0.0, a);
+    let mut part = [Moments::default(); 2];
+    let mut rest = Moments::default();
+    let mut touches = [false; 2];
     grid.visit(ax, az, i, rs, |j, r2| {
         let g = gauss(r2, rs);
         if g == 0.0 {
             return;
         }
         let (xi, ze) = (ax[i] - ax[j], az[i] - az[j]);
-        if has_free_surface {
-            all.add(g, xi, ze, a);
-        }
-        for (k, m) in mine.iter().enumerate() {
-            match m.1 {
-                Some(q) if maybe[k] && aph[j] == q => {
-                    touches[k] = true;
-                    num[k].add(g, xi, ze, a);
-                    den[k].add(g, xi, ze, a);
-                }
-                Some(_) if maybe[k] && aph[j] == pi => den[k].add(g, xi, ze, a),
-                _ => {}
-            }
-        }
+        let pj = aph[j];
+        let m = if pj == pi {
+            &mut own
+        } else if partner[0] == Some(pj) {
+            touches[0] = true;
+            &mut part[0]
+        } else if partner[1] == Some(pj) {
+            touches[1] = true;
+            &mut part[1]
+        } else {
+            &mut rest
+        };
+        m.add(g, xi, ze, a);
     });
+    let touches: [bool; 2] = std::array::from_fn(|k| touches[k] && maybe[k]);
+    let num = part;
+    let den: [Moments; 2] = std::array::from_fn(|k| own.plus(&part[k]));
+    let all = own.plus(&part[0]).plus(&part[1]).plus(&rest);
     let mut out = [0.0; 2];
     for (k, &(sigma, other)) in mine.iter().enumerate() {
         let d = match other {
