@@ -294,7 +294,10 @@ mod tests {
         let e = load_err("{dx: 0.5}");
         assert!(e.key == "solver.dx" && e.expected.contains("[0.0001, 0.1]"), "{e}");
         let e = load_err("{position_correction: 1.5}");
-        assert!(e.key == "solver.position_correction" && e.expected.contains("[0, 1]"), "{e}");
+        assert!(
+            e.key == "solver.position_correction" && e.expected.contains("[0, 1]"),
+            "{e}"
+        );
         let e = Config::from_yaml_str("slosh_node:\n  ros__parameters:\n    solver.gamma: x\n").unwrap_err();
         assert_eq!(e.key, "solver.gamma", "{e}");
         let e = Config::from_yaml_str("slosh_node:\n  ros__parameters:\n    solver: 3\n").unwrap_err();

@@ -121,7 +121,14 @@ impl Params {
         )?;
         in_range("solver.re_density", self.re_density, 2.0, self.re_lap, false, "dx")?;
         in_range("solver.shifting", self.shifting, 0.0, 1.0, false, "")?;
-        in_range("solver.position_correction", self.position_correction, 0.0, 1.0, false, "")?;
+        in_range(
+            "solver.position_correction",
+            self.position_correction,
+            0.0,
+            1.0,
+            false,
+            "",
+        )?;
         in_range(
             "solver.artificial_viscosity",
             self.artificial_viscosity,
