@@ -243,18 +243,7 @@ fn rolled_at_a_third_of_real_time(max_lag: f64, turns: usize) -> (Vec<WrenchStam
     let (amp, w) = (2f64.to_radians(), 1.0);
     for k in 0..turns {
         let t = k as f64 * 0.006;
-        let th = amp * (1.0 - (w * t).cos());
-        r.input.push(In::Sample(Sample::Twist {
-            t,
-            v: [0.0; 3],
-            w: [0.0, amp * w * (w * t).sin(), 0.0],
-        }));
-        r.input.push(In::Sample(Sample::Pose {
-            t,
-            p: [0.0; 3],
-            q: [0.0, (0.5 * th).sin(), 0.0, (0.5 * th).cos()],
-        }));
-        r.newest = t;
+        r.roll_sample(t, amp * (1.0 - (w * t).cos()), amp * w * (w * t).sin());
         r.sl.turn(&r.input, &r.out, &r.live);
     }
     r.collect();

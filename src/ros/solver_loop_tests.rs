@@ -64,15 +64,21 @@ impl Rig {
 
     /// The platform at rest at time `t`: its twist, then its pose (the pairing's order).
     fn rest_sample(&mut self, t: f64) {
+        self.roll_sample(t, 0.0, 0.0);
+    }
+
+    /// The platform at its origin rolled by `theta` (rad) about +y, turning at `omega` (rad/s),
+    /// at time `t`: its twist, then its pose.
+    fn roll_sample(&mut self, t: f64, theta: f64, omega: f64) {
         self.input.push(In::Sample(Sample::Twist {
             t,
             v: [0.0; 3],
-            w: [0.0; 3],
+            w: [0.0, omega, 0.0],
         }));
         self.input.push(In::Sample(Sample::Pose {
             t,
             p: [0.0; 3],
-            q: [0.0, 0.0, 0.0, 1.0],
+            q: [0.0, (0.5 * theta).sin(), 0.0, (0.5 * theta).cos()],
         }));
         self.newest = self.newest.max(t);
     }

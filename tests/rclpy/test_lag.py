@@ -85,6 +85,7 @@ def test_the_lag_stays_bounded_and_the_skips_are_reported(rclpy_context, node_pr
         lags = [float(v["lag_s"]) for _, _, v in sv]
         fz = [m.wrench.force.z for _, m in loads]
         spike = max((abs(b - 0.5 * (a + c)) for a, b, c in zip(fz, fz[1:], fz[2:])), default=math.nan)
+        mean_fz = sum(fz) / max(len(fz), 1)
         rtf = [float(v["real_time_factor"]) for _, _, v in sv if v["real_time_factor"].lower() != "nan"]
         last = sv[-1][2]
         summary = (f"{len(sv)} solver reports: lag_s max {max(lags):.3f} s, real-time factor median "
@@ -92,7 +93,7 @@ def test_the_lag_stays_bounded_and_the_skips_are_reported(rclpy_context, node_pr
                    f"{last['lag_skipped_total_s']} s, last [{last['lag_last_skip_from']}, {last['lag_last_skip_to']}]; "
                    f"{len(loads)} loads, latency p50 {1e3 * pct(lat, 0.5):.0f} ms, p90 {1e3 * pct(lat, 0.9):.0f} ms; "
                    f"F_z: |F_z + weight| max {pct_w(max((abs(f + WEIGHT) for f in fz), default=math.nan))}, "
-                   f"mean {pct_w(sum(fz) / max(len(fz), 1) + WEIGHT)}, "
+                   f"mean {pct_w(mean_fz + WEIGHT)}, "
                    f"spike max {pct_w(spike)} of the weight")
         print(summary)
         assert last["max_lag_s"] == "0.5", summary
@@ -130,6 +131,6 @@ def test_the_lag_stays_bounded_and_the_skips_are_reported(rclpy_context, node_pr
             f, t = m.wrench.force, m.wrench.torque
             assert all(math.isfinite(x) for x in (f.x, f.y, f.z, t.x, t.y, t.z))
         assert spike <= SPIKE * WEIGHT, summary
-        assert abs(sum(fz) / len(fz) + WEIGHT) <= MEAN_FZ * WEIGHT, summary
+        assert abs(mean_fz + WEIGHT) <= MEAN_FZ * WEIGHT, summary
     finally:
         peer.close()
