@@ -159,8 +159,8 @@ fn roll_free_surface_and_loads_match_the_mps() {
 
 #[test]
 #[ignore = "fails: at dx 0.02 the MPS's internal interfaces at the left probe differ from the modal model by \
-            -60.5 % (cyclohexane/water, 0.18 vs 0.46 mm) and -25.9 % (water/DCM, 0.082 vs 0.111 mm) in sway, \
-            -47.3 % (1.72 vs 3.27 mm) and +24.3 % (1.83 vs 1.47 mm) in roll (2026-12-18)"]
+            -71.6 % (cyclohexane/water, 0.13 vs 0.46 mm) and -38.8 % (water/DCM, 0.068 vs 0.111 mm) in sway, \
+            -47.0 % (1.73 vs 3.27 mm) and +24.2 % (1.83 vs 1.47 mm) in roll (2026-12-18, seventh session)"]
 fn internal_interfaces_match_the_mps_dx002() {
     for sway in [true, false] {
         let (name, rows) = small_motion(0.02, sway);
@@ -171,7 +171,7 @@ fn internal_interfaces_match_the_mps_dx002() {
 #[test]
 #[ignore = "fails, converging: at dx 0.01 the sway case's internal interfaces differ by -37.1 % (cyclohexane/water, \
             0.29 vs 0.46 mm) and -5.6 % (water/DCM, 0.105 vs 0.111 mm), against -60.5 % and -25.9 % at dx 0.02 \
-            (2026-12-18; 25 s simulated, ~25 min of two busy cores)"]
+            (2026-12-18, position_correction 1, not rerun; 25 s simulated, ~25 min of two busy cores)"]
 fn internal_interfaces_match_the_mps_dx001_sway() {
     let (name, rows) = small_motion(0.01, true);
     report(&name, &rows);
@@ -181,7 +181,7 @@ fn internal_interfaces_match_the_mps_dx001_sway() {
 #[test]
 #[ignore = "fails: at dx 0.01 the roll case's internal interfaces differ by -3.5 % (cyclohexane/water, 3.16 vs \
             3.27 mm) and -24.1 % (water/DCM, 1.12 vs 1.47 mm), against -47.3 % and +24.3 % at dx 0.02; free surface \
-            -2.8 %, fx +0.3 %, my -1.1 % (2026-12-18; 39 s simulated, 44 min of two busy cores)"]
+            -2.8 %, fx +0.3 %, my -1.1 % (2026-12-18, position_correction 1, not rerun; 39 s simulated, 44 min)"]
 fn internal_interfaces_match_the_mps_dx001_roll() {
     let (name, rows) = small_motion(0.01, false);
     report(&name, &rows);

@@ -71,9 +71,9 @@ fn j0_laminar_estimate_one_layer() {
 /// started in its first mode (0.01 m), 10.5 periods: ζ ≤ 0.003 by logarithmic decrement
 /// (laminar boundary-layer estimate 6.0e-4).
 #[test]
-#[ignore = "fails: measured zeta = 0.0126 over 9.5 cycles (8.86 -> 4.31 mm); laminar estimate 6.0e-4. Half of it is \
-            the projection's position update, which damps the restoring pressure as backward Euler does (omega dt / 2 = \
-            0.0063; 0.0088 at dt 0.001 s)"]
+#[ignore = "fails: measured zeta = 0.0102 over 9.5 cycles (8.92 -> 4.84 mm); laminar estimate 6.0e-4. With the paper's \
+            position update (position_correction 1) 0.0126, of which backward Euler's omega dt / 2 = 0.0063; the \
+            trapezoidal default halves that term"]
 fn j_standing_wave_free_decay() {
     let (cfg, omega) = standing_wave();
     let (z, w, cyc, a0, a1) = free_decay(&cfg, 0, 2.0 * PI / omega, 10.5);
@@ -111,7 +111,7 @@ fn check_molin_decay(branch: &str, col: usize, tol: f64) {
 /// Row j, Molin in-phase internal mode (1.830 rad/s), cyclohexane–water interface at the
 /// left wall: ζ ≤ 0.01.
 #[test]
-#[ignore = "fails: measured zeta = 0.0189 over 9.5 cycles (15.85 -> 5.49 mm); laminar estimate 1.3e-3. Over 12 s the \
+#[ignore = "fails: measured zeta = 0.0190 over 9.5 cycles (16.20 -> 5.28 mm); laminar estimate 1.3e-3. Over 12 s the \
             pair spring makes most of it: 0.029 at c_s 1.0 m/s, 0.016 at 0.5, 0.013 with the spring off and shifting 0.05"]
 fn j_molin_in_phase_free_decay() {
     check_molin_decay("in_phase", 1, 0.01);
@@ -120,8 +120,9 @@ fn j_molin_in_phase_free_decay() {
 /// Row j, Molin anti-phase internal mode (1.049 rad/s), water–dichloromethane interface at
 /// the left wall: ζ ≤ 0.02.
 #[test]
-#[ignore = "fails: measured zeta = 0.0896 over 5 cycles (10.05 -> 0.65 mm, then below the 5 % noise floor); laminar \
-            estimate 3.1e-3"]
+#[ignore = "fails: the decay leaves fewer than four half cycles above the 5 % noise floor (panics 'enough half \
+            cycles'; amplitude fitted per period 13.1, 4.9, 2.4, 1.1, 0.75 mm, zeta about 0.1); with position_correction \
+            1 it read zeta = 0.0896 over 5 cycles; laminar estimate 3.1e-3"]
 fn j_molin_anti_phase_free_decay() {
     check_molin_decay("anti_phase", 2, 0.02);
 }
@@ -320,8 +321,8 @@ fn check_resonant_build_up(dx: f64, duration: f64, t0: f64, tol: f64) {
 /// 15 % of the OpenFOAM reference at 0.01 m (26.2 / 25.9 mm cyclohexane/water and 19.8 / 19.0 mm
 /// water/DCM at the left / right wall).
 #[test]
-#[ignore = "fails: measured 19.8 / 19.9 mm cyclohexane/water (-24 / -23 %) and 15.5 / 15.5 mm water/DCM (-22 / -18 %) \
-            at the left / right wall; the free surface agrees (12.1 / 11.7 mm against 11.4)"]
+#[ignore = "fails: measured 19.1 / 20.5 mm cyclohexane/water (-27 / -21 %) and 15.3 / 16.4 mm water/DCM (-23 / -13 %) \
+            at the left / right wall; the free surface agrees (12.9 / 11.7 mm against 11.4)"]
 fn k_resonant_build_up_first_15_s() {
     check_resonant_build_up(0.02, 15.0, 10.0, 0.15);
 }
@@ -336,8 +337,8 @@ fn k_resonant_build_up_40_s_dx_001() {
 
 /// Row k at dx 0.02 m over 40 s, quoted beside the dx 0.01 m row (same tolerance).
 #[test]
-#[ignore = "fails: measured over 30-40 s cyclohexane/water 39.9 / 39.5 mm (-50 %), water/DCM 32.0 / 32.0 mm (-51 %) at \
-            the left / right wall, against 79.3 / 79.7 and 64.7 / 65.9 mm"]
+#[ignore = "fails: measured over 30-40 s cyclohexane/water 36.4 / 37.3 mm (-54 / -53 %), water/DCM 33.1 / 32.3 mm \
+            (-49 / -51 %) at the left / right wall, against 79.3 / 79.7 and 64.7 / 65.9 mm"]
 fn k_resonant_build_up_40_s_dx_002() {
     check_resonant_build_up(0.02, 40.0, 30.0, 0.15);
 }

@@ -174,17 +174,22 @@ impl Solver {
         out
     }
 
-    /// The correction `u = u* + kick`, `r = r* + Δt (θ·kick + shift)` (θ =
-    /// `Params::position_correction`); u*'s buffers go back to the work arrays for the next step.
+    /// The correction `u = u* + kick` and `r = rⁿ + Δt ((1 − θ) uⁿ + θ uⁿ⁺¹ + shift)` (θ =
+    /// `Params::position_correction`), computed from r* = rⁿ + Δt u* as
+    /// `r = r* + Δt (θ·kick + (1 − θ)(uⁿ − u*) + shift)`, which at θ = 1 is the paper's
+    /// `r* + Δt (kick + shift)` exactly; u*'s buffers go back to the work arrays for the next
+    /// step.
     pub(super) fn correct(&mut self, star: Star, kick: &[[f64; 2]], shift: &[[f64; 2]], dt: f64) {
         let th = self.params.position_correction;
         let p = &mut self.particles;
         for i in 0..p.len() {
             let (du, dw) = (kick[i][0], kick[i][1]);
+            // uⁿ is still in p.u, p.w
+            let (bu, bw) = ((1.0 - th) * (p.u[i] - star.u[i]), (1.0 - th) * (p.w[i] - star.w[i]));
             p.u[i] = star.u[i] + du;
             p.w[i] = star.w[i] + dw;
-            p.x[i] = star.x[i] + dt * (th * du + shift[i][0]);
-            p.z[i] = star.z[i] + dt * (th * dw + shift[i][1]);
+            p.x[i] = star.x[i] + dt * (th * du + bu + shift[i][0]);
+            p.z[i] = star.z[i] + dt * (th * dw + bw + shift[i][1]);
         }
         self.w.ustar = star.u;
         self.w.wstar = star.w;

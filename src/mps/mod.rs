@@ -238,7 +238,8 @@ impl Solver {
     ///    surface, solved by deflated CG ([`deflation`]) warm-started from Pⁿ.
     /// 3. Pressure gradient (Eq. 5, in the form of `Params::gradient`: the first-order
     ///    corrected one by default) and the correction `u = u* − (Δt/ρ_i)∇P`,
-    ///    `r = r* + Δt (u − u*)`.
+    ///    `r = rⁿ + Δt ((1 − θ) uⁿ + θ u)` (θ = `Params::position_correction`; the paper's
+    ///    `r = r* + Δt (u − u*)` is θ = 1, the default θ = ½ the trapezoidal rule).
     /// 4. The enabled stability aids ([`stability`]).
     ///
     /// The wall time of each stage is in the returned [`StepStats::times`].

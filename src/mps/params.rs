@@ -157,14 +157,15 @@ pub struct Params {
     /// (down the particle-concentration gradient), without the normal component on
     /// free-surface particles.
     pub shifting: f64,
-    /// Fraction θ of the pressure's velocity kick by which the correction moves the particles,
-    /// r = r* + Δt (θ·kick + shift), unitless. Default 1 (the paper: positions move with the
-    /// corrected velocity). Range [0, 1].
+    /// Outside the paper: weight θ of the new velocity in the position update, r = rⁿ + Δt
+    /// ((1 − θ) uⁿ + θ uⁿ⁺¹ + shift), unitless. Default 0.5 (the trapezoidal rule; 1 = the
+    /// paper, positions move with the corrected velocity). Range [0, 1].
     ///
     /// With θ = 1 the restoring pressure acts as in backward Euler, which damps an oscillation
-    /// of frequency ω by ζ ≈ ωΔt/2; θ = ½ moves with the mean of u* and u (ζ ≈ ωΔt/4); θ = 0
-    /// is the symplectic update (CHANGELOG.md: it removed that damping, and the Molin
-    /// anti-phase mode diverged at 0.77 s).
+    /// of frequency ω by ζ ≈ ωΔt/2; θ = ½ halves that (ζ ≈ ωΔt/4); θ = 0 drifts with uⁿ
+    /// (symplectic; CHANGELOG.md: it removed that damping, and the Molin anti-phase mode
+    /// diverged at 0.77 s). Every θ keeps a liquid at rest in place (the pressure's kick and
+    /// the body force's Δt·f cancel in uⁿ⁺¹). Measured effects of ½ against 1 are in README.
     pub position_correction: f64,
     /// Stability aid outside the paper: artificial kinematic viscosity added to every pair in
     /// Eq. 8, m²/s. Default 0, range [0, 0.01].
@@ -253,7 +254,7 @@ impl Default for Params {
             stabilization_speed: 1.0,
             surface_relaxation: 5.0,
             shifting: 0.0,
-            position_correction: 1.0,
+            position_correction: 0.5,
             artificial_viscosity: 0.0,
             projection: Projection::Paper,
             compression_only: true,

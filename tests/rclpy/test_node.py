@@ -587,9 +587,9 @@ def test_quasi_static_sway_loads_are_minus_m_a(rclpy_context, node_process):
 
     Asserted on 1 s means (50 outputs, one first-mode period), load and reference alike: the
     initial lattice rings at the first mode (period 0.99 s) and the MPS loads are noisy, so the
-    outputs themselves miss 3 % (measured 5.1 % of M A ω², 0.38 % of the weight); that check is
-    a known failure (xfail naming the measured value) behind the hard asserts. Measured on the
-    means: 0.9 %, the mean excess +0.6 % (linear theory 0.75 %). Clock time advances 10 ms per
+    outputs themselves can miss 3 % (measured 2.88 % of M A ω² with the trapezoidal position update,
+    5.1 % with the paper's); that check is a known failure (xfail naming the measured value) behind
+    the hard asserts. Measured on the means: 0.93 %, the mean excess +0.60 % (linear theory 0.75 %). Clock time advances 10 ms per
     tick (about real time)."""
     proc = node_process("-p", "input.source:=prescribed", "-p", "use_sim_time:=true",
                         "-p", f"motion.sway.amplitude:={SWAY_A}", "-p", f"motion.sway.frequency:={SWAY_W}",
