@@ -589,8 +589,8 @@ def test_quasi_static_sway_loads_are_minus_m_a(rclpy_context, node_process):
     initial lattice rings at the first mode (period 0.99 s) and the MPS loads are noisy, so the
     outputs themselves can miss 3 % (measured 2.88 % of M A ω² with the trapezoidal position update,
     5.1 % with the paper's); that check is a known failure (xfail naming the measured value) behind
-    the hard asserts. Measured on the means: 0.93 %, the mean excess +0.60 % (linear theory 0.75 %). Clock time advances 10 ms per
-    tick (about real time)."""
+    the hard asserts. Measured on the means: 0.93 %, the mean excess +0.60 % (linear theory
+    0.75 %). Clock time advances 10 ms per tick (about real time)."""
     proc = node_process("-p", "input.source:=prescribed", "-p", "use_sim_time:=true",
                         "-p", f"motion.sway.amplitude:={SWAY_A}", "-p", f"motion.sway.frequency:={SWAY_W}",
                         "-p", "motion.sway.phase_deg:=90.0")
