@@ -9,7 +9,11 @@ slosh_node:
       viscosity: [1.014e-3, 1.0e-3, 3.9e-4]   # Pa s
       thickness: [0.333, 0.149, 0.157]        # m (inferred)
       surface_tension: [0.00247, 0.0727, 0.0278]  # N/m, interface on top of each layer
-    solver: {dx: 0.02, dt: 0.002}
+    # Courant-limited step (courant 0.2), at most 0.008 s: 3.5 times the speed of a fixed 0.002 s,
+    # and less numerical damping of the resonance. No CCSF tension (the layers' sigma stays for the
+    # linear model): the capillary lengths (0.6-5.8 mm) are below dx, it moved row k's interfaces by
+    # under 2 %, and it costs a third of a step (README "Cases")
+    solver: {dx: 0.02, dt_mode: cfl, courant: 0.2, dt: 0.008, tension: false}
     motion:
       sway: {amplitude: 0.01, frequency: 3.62}  # m, rad/s
     probes: {names: [left], x: [0.02]}

@@ -11,6 +11,9 @@ slosh_node:
       surface_tension: [0.0727]
     motion:
       sway: {amplitude: 0.01, frequency: 4.0}
-    solver: {dx: 0.01, dt: 0.002}
+    # Courant-limited step (courant 0.2), at most 0.004 s; no CCSF (capillary length 2.7 mm < dx).
+    # Against the fixed 0.002 s with the CCSF, the rms difference from linear sway theory over the
+    # first two periods moved 5.3 -> 5.3 % at dx 0.01 and 7.0 -> 5.6 % at 0.02 (README "Cases")
+    solver: {dx: 0.01, dt_mode: cfl, courant: 0.2, dt: 0.004, tension: false}
     probes: {names: [left, centre], x: [0.02, 0.54]}
     run: {duration: 10.0, output_rate: 50.0}

@@ -53,23 +53,20 @@ if [ -n "$slosh_bin" ] && [ ! -x "$slosh_bin" ]; then
     exit 2
 fi
 
-# slosh's config for a case at dx: solver.dt scaled with dx (as `slosh bench`), and for the
-# Molin roll the reference's ramp of two periods (openfoam_case.py, `molin`)
+# slosh's config for a case: the case's own file, and for the Molin roll the reference's ramp of
+# two periods (openfoam_case.py, `molin`); `slosh run --dx` sets dx and scales solver.dt with it
+# (as `slosh bench`), so the step's mode (fixed or CFL) is the config's
 slosh_config() {
-    local case="$1" dx="$2" out="$3" yaml dt0 dx0
+    local case="$1" out="$2" yaml
     case "$case" in
         molin) yaml="$here/../config/molin_roll.yaml" ;;
         *) yaml="$here/../config/$case.yaml" ;;
     esac
-    dx0="$(sed -n 's/.*solver: {dx: \([0-9.e-]*\), dt: \([0-9.e-]*\)}.*/\1/p' "$yaml")"
-    dt0="$(sed -n 's/.*solver: {dx: \([0-9.e-]*\), dt: \([0-9.e-]*\)}.*/\2/p' "$yaml")"
-    local dt
-    dt="$(awk -v a="$dt0" -v b="$dx" -v c="$dx0" 'BEGIN{printf "%.6g", a * b / c}')"
-    sed "s/solver: {dx: [0-9.e-]*, dt: [0-9.e-]*}/solver: {dx: $dx, dt: $dt}/" "$yaml" > "$out"
+    cp "$yaml" "$out"
     if [ "$case" = molin ]; then
         sed -i 's/^\(    motion:\)$/\1\n      ramp_time: 6.8667/' "$out"
+        grep -q "ramp_time: 6.8667" "$out" || { echo "bench_openfoam: could not set the ramp in $out" >&2; exit 1; }
     fi
-    grep -q "dx: $dx, dt: $dt" "$out" || { echo "bench_openfoam: could not set dx/dt in $out" >&2; exit 1; }
 }
 
 version="$(dpkg-query -W -f='${Version}' openfoam 2> /dev/null || echo unknown)"
@@ -98,9 +95,9 @@ for case in $cases; do
             'BEGIN{cpu=u+y; printf "| %s | %s | %s | %d | %s | %d | %.1f | %.2f | %.1f | %s |", c, s, dx, n, (ok=="ok"?d:last" (of "d")"), st, cpu, cpu/d, w, ok}')")
         if [ -n "$slosh_bin" ]; then
             echo "bench_openfoam: slosh on $case dx $dx, $duration s ..." >&2
-            slosh_config "$case" "$dx" "$dir/slosh.yaml"
+            slosh_config "$case" "$dir/slosh.yaml"
             sstatus=ok
-            { time "$slosh_bin" run "$dir/slosh.yaml" --duration "$duration" --quiet --out "$dir/slosh_out" \
+            { time "$slosh_bin" run "$dir/slosh.yaml" --dx "$dx" --duration "$duration" --quiet --out "$dir/slosh_out" \
                 > "$dir/log.slosh" 2>&1; } 2> "$dir/time_slosh.txt" || sstatus=FAILED
             if grep -q '"diverged_at_s": *[0-9]' "$dir/slosh_out/summary.json" 2> /dev/null; then sstatus=DIVERGED; fi
             read -r suser ssys swall < "$dir/time_slosh.txt"

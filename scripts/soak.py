@@ -4,7 +4,8 @@
     scripts/netns.sh .venv/bin/python scripts/soak.py [--minutes 60] [--dx 0.04] [--out DIR]
 
 The node (target/release/slosh_node; the Molin tank of config/molin_roll.yaml at dx 0.04 m,
-dt 0.004 s, 432 particles, athwartships as in tests/rclpy/test_replay_node.py, recording to DIR/bag;
+dt 0.004 s fixed (not the config's CFL step), 432 particles, athwartships as in
+tests/rclpy/test_replay_node.py, recording to DIR/bag;
 surface tension off unless --tension: the CCSF is 35-45 % of a step at this dx and the capillary
 lengths, 1-3 mm, are far below dx; with it the node ran at a real-time factor of about 1 on two
 shared cores and fell behind, `slosh bench` 1.25 against 2.0 without) is driven by
@@ -70,7 +71,8 @@ def node_params(out_dir, dx, tension):
         # the CCSF is 35-45 % of a step at dx 0.04 (`slosh bench`); the capillary lengths (1-3 mm)
         # are far below dx, so it changes nothing this run looks at, and costs the headroom
         p["layers"] = dict(base["layers"], surface_tension=[0.0] * len(base["layers"]["surface_tension"]))
-    p["solver"] = dict(base["solver"], dx=dx, dt=0.002 * dx / 0.02)  # dt scaled with dx, as `slosh bench`
+    # the fixed step of the 60-min result (README), 0.002 s at 0.02 m scaled with dx, as `slosh bench`
+    p["solver"] = dict(base["solver"], dx=dx, dt_mode="fixed", dt=0.002 * dx / 0.02)
     p["motion"] = {"pivot_x": 0.54, "pivot_z": 0.0}  # no prescribed motion: the poses drive it
     p["probes"] = {"names": ["left", "right"], "x": [0.04, 1.04]}
     p["run"] = dict(base["run"], output_rate=OUT_RATE)

@@ -321,8 +321,8 @@ fn check_resonant_build_up(dx: f64, duration: f64, t0: f64, tol: f64) {
 /// 15 % of the OpenFOAM reference at 0.01 m (26.2 / 25.9 mm cyclohexane/water and 19.8 / 19.0 mm
 /// water/DCM at the left / right wall).
 #[test]
-#[ignore = "fails: measured 19.1 / 20.5 mm cyclohexane/water (-27 / -21 %) and 15.3 / 16.4 mm water/DCM (-23 / -13 %) \
-            at the left / right wall; the free surface agrees (12.9 / 11.7 mm against 11.4)"]
+#[ignore = "fails: measured 21.7 / 21.3 mm cyclohexane/water (-17.3 / -17.6 %) and 17.1 / 16.9 mm water/DCM \
+            (-13.9 / -10.9 %) at the left / right wall; the free surface agrees (12.0 / 11.1 mm against 11.4)"]
 fn k_resonant_build_up_first_15_s() {
     check_resonant_build_up(0.02, 15.0, 10.0, 0.15);
 }
@@ -330,15 +330,16 @@ fn k_resonant_build_up_first_15_s() {
 /// Row k: dx 0.01 m, 40 s, half peak-to-peak over 30–40 s within 15 % of the reference
 /// (79.3 / 79.7 mm cyclohexane/water, 64.7 / 65.9 mm water/DCM).
 #[test]
-#[ignore = "not measured yet: 40 s at dx 0.01 m takes about 11 min of two free cores"]
+#[ignore = "fails: measured over 30-40 s cyclohexane/water 55.5 / 55.9 mm (-30.0 / -29.8 %), water/DCM 45.9 / 45.8 mm \
+            (-29.2 / -30.5 %) at the left / right wall; the free surface 16.7 / 17.6 mm (18.3 / 18.5); 3.2 min"]
 fn k_resonant_build_up_40_s_dx_001() {
     check_resonant_build_up(0.01, 40.0, 30.0, 0.15);
 }
 
 /// Row k at dx 0.02 m over 40 s, quoted beside the dx 0.01 m row (same tolerance).
 #[test]
-#[ignore = "fails: measured over 30-40 s cyclohexane/water 36.4 / 37.3 mm (-54 / -53 %), water/DCM 33.1 / 32.3 mm \
-            (-49 / -51 %) at the left / right wall, against 79.3 / 79.7 and 64.7 / 65.9 mm"]
+#[ignore = "fails: measured over 30-40 s cyclohexane/water 49.5 / 49.3 mm (-37.7 / -38.1 %), water/DCM 40.9 / 40.7 mm \
+            (-36.9 / -38.2 %) at the left / right wall, against 79.3 / 79.7 and 64.7 / 65.9 mm"]
 fn k_resonant_build_up_40_s_dx_002() {
     check_resonant_build_up(0.02, 40.0, 30.0, 0.15);
 }

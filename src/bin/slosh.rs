@@ -39,7 +39,8 @@ enum Cmd {
         /// Simulated duration in s (default: run.duration of the config).
         #[arg(long)]
         duration: Option<f64>,
-        /// Particle spacing in m (default: solver.dx of the config).
+        /// Particle spacing in m (default: solver.dx of the config); solver.dt (the step, or the
+        /// cap of the CFL step) is scaled in proportion, as `slosh bench` does.
         #[arg(long)]
         dx: Option<f64>,
         /// Output folder.
@@ -83,6 +84,8 @@ enum Cmd {
 fn load(path: &std::path::Path, dx: Option<f64>) -> Result<Config, String> {
     let mut cfg = Config::from_file(path).map_err(|e| e.to_string())?;
     if let Some(dx) = dx {
+        // keep the configured dt/dx: a cap fit for dx 0.02 is twice the step at dx 0.01
+        cfg.solver.dt *= dx / cfg.solver.dx;
         cfg.solver.dx = dx;
         cfg.validate().map_err(|e| e.to_string())?;
     }

@@ -179,15 +179,17 @@ impl SwayTank {
     }
 }
 
-/// The ramped Molin roll of row k: 1° at 1.83 rad/s about the bottom centre, faded in over two
-/// periods (slosh's smoothstep, as the reference case), probes at both walls (x = 0.02 and
-/// 1.06 m), spacing `dx` with Δt = 0.1 dx/(m/s).
+/// The ramped Molin roll of row k: the product's case, `config/molin_roll.yaml` (1° at 1.83 rad/s
+/// about the bottom centre, its CFL step capped at 0.008 s at dx 0.02 m), faded in over two periods
+/// (slosh's smoothstep, as the reference case), probes at both walls (x = 0.02 and 1.06 m), at
+/// spacing `dx` with the cap scaled with dx (as `slosh bench`).
 pub fn molin_ramped_roll(dx: f64) -> Config {
-    let mut cfg = molin(dx, 0.1 * dx);
-    cfg.motion.roll.amplitude = 1.0;
-    cfg.motion.roll.frequency = 1.83;
-    cfg.motion.pivot_x = 0.54;
-    cfg.motion.pivot_z = 0.0;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/molin_roll.yaml");
+    let mut cfg = Config::from_file(&path).unwrap();
+    cfg.solver.dt *= dx / cfg.solver.dx;
+    cfg.solver.dx = dx;
+    assert_eq!((cfg.motion.roll.amplitude, cfg.motion.roll.frequency), (1.0, 1.83));
+    assert_eq!((cfg.motion.pivot_x, cfg.motion.pivot_z), (0.54, 0.0));
     cfg.motion.ramp_time = 2.0 * 2.0 * std::f64::consts::PI / 1.83;
     cfg.probes.names = vec!["left".into(), "right".into()];
     cfg.probes.x = vec![0.02, 1.06];
