@@ -71,8 +71,9 @@ def node_params(out_dir, dx, tension):
         # the CCSF is 35-45 % of a step at dx 0.04 (`slosh bench`); the capillary lengths (1-3 mm)
         # are far below dx, so it changes nothing this run looks at, and costs the headroom
         p["layers"] = dict(base["layers"], surface_tension=[0.0] * len(base["layers"]["surface_tension"]))
-    # the fixed step of the 60-min result (README), 0.002 s at 0.02 m scaled with dx, as `slosh bench`
-    p["solver"] = dict(base["solver"], dx=dx, dt_mode="fixed", dt=0.002 * dx / 0.02)
+    # the fixed step of the 60-min result (README), 0.002 s at 0.02 m scaled with dx, as `slosh bench`;
+    # the CCSF as asked (the config file has it off)
+    p["solver"] = dict(base["solver"], dx=dx, dt_mode="fixed", dt=0.002 * dx / 0.02, tension=tension)
     p["motion"] = {"pivot_x": 0.54, "pivot_z": 0.0}  # no prescribed motion: the poses drive it
     p["probes"] = {"names": ["left", "right"], "x": [0.04, 1.04]}
     p["run"] = dict(base["run"], output_rate=OUT_RATE)

@@ -3,8 +3,9 @@
 Run only through scripts/netns.sh (loopback-only namespace; conftest.py checks). The node runs the
 Molin roll (1 degree at 1.83 rad/s about the bottom centre) at dx 0.02, driven by platform poses at
 100 Hz stamped with the wall clock (test_linear.py's peer), `output.max_lag` at its default 0.5 s.
-The step is pinned to the fixed 0.002 s (`solver.dt_mode:=fixed`), not the config's CFL step: the
-test needs a node that falls behind. At that step this case runs at a real-time factor of 0.1-0.45
+The step is pinned to the fixed 0.002 s with the CCSF on (`solver.dt_mode:=fixed`,
+`solver.tension:=true`), not the config's CFL step without it: the test needs a node that falls
+behind. At that step this case runs at a real-time factor of 0.1-0.45
 on the 2-core machine, so without the rule its lag grows by seconds per ten seconds (README
 "Measured"); at the CFL step it runs near real time, where skips would be rare.
 
@@ -73,8 +74,9 @@ def solver_values(diags):
 
 
 def test_the_lag_stays_bounded_and_the_skips_are_reported(rclpy_context, node_process):
-    proc = node_process("--params-file", str(MOLIN), "-p", "mount.xyz:=[-0.54,0.0,0.0]", "-p", "linear.enabled:=false",
-                        "-p", "solver.dt_mode:=fixed", "-p", "solver.dt:=0.002")
+    proc = node_process("--params-file", str(MOLIN), "-p", "mount.xyz:=[-0.54,0.0,0.0]",
+                        "-p", "linear.enabled:=false", "-p", "solver.dt_mode:=fixed", "-p", "solver.dt:=0.002",
+                        "-p", "solver.tension:=true")
     peer = LinearPeer(rclpy_context, "lag_peer")
     roll = lambda t: ROLL_AMP * math.sin(ROLL_W * t)  # noqa: E731
     try:

@@ -212,7 +212,7 @@ def test_kill_9_leaves_a_file_readable_up_to_its_last_chunk(tmp_path):
     # A run killed once metadata.yaml has been rewritten a few times (chunk interval 1 s). The
     # Molin tank at rest at its configured dx = 0.02 m stays stable (the coarse peer_sway run
     # diverges after ~1 s of simulation). It is asked for an hour of simulation, which no machine
-    # finishes before the kill (this one runs it at RTF ~0.2-0.4, the kill comes after ~5 s of
+    # finishes before the kill (this one runs it at RTF ~2, the kill comes after ~5 s of
     # wall time), and the test checks that it is still running when killed, so a run that ended
     # first fails here by name instead of as a missing truncation.
     args = [str(SLOSH), "run", str(ROOT / "config" / "molin_rest.yaml"), "--duration", "3600",

@@ -53,8 +53,9 @@ def params_file(tmp_path, bag_dir, **extra):
     """The Molin case (config/molin_roll.yaml) driven by the bag, recording into bag_dir."""
     base = yaml.safe_load((ROOT / "config" / "molin_roll.yaml").read_text())["slosh_node"]["ros__parameters"]
     p = dict(base)
-    # the fixed step the replay figures were measured at (README), 0.002 s at 0.02 m scaled with dx
-    p["solver"] = dict(base["solver"], dx=DX, dt_mode="fixed", dt=0.002 * DX / 0.02)
+    # the fixed step and the CCSF the replay figures were measured with (README), 0.002 s at 0.02 m
+    # scaled with dx
+    p["solver"] = dict(base["solver"], dx=DX, dt_mode="fixed", dt=0.002 * DX / 0.02, tension=True)
     p["motion"] = {"pivot_x": 0.54, "pivot_z": 0.0}  # no prescribed motion: the bag drives it
     p["probes"] = {"names": ["left", "right"], "x": [0.04, 1.04]}
     p["use_sim_time"] = True
