@@ -380,3 +380,44 @@ fn main() -> ExitCode {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::load;
+    use slosh::config::DtMode;
+
+    fn config(name: &str) -> std::path::PathBuf {
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("config")
+            .join(name)
+    }
+
+    #[test]
+    fn dx_override_scales_the_step_or_its_cap() {
+        // the CFL cap of the Molin files (0.008 s at dx 0.02) keeps its ratio to dx
+        let c = load(&config("molin_roll.yaml"), Some(0.01)).unwrap();
+        assert_eq!(c.solver.dt_mode, DtMode::Cfl);
+        assert!(
+            (c.solver.dx - 0.01).abs() < 1e-15 && (c.solver.dt - 0.004).abs() < 1e-15,
+            "{}",
+            c.solver.dt
+        );
+        // a fixed step scales the same way; no override leaves the file's values
+        let fixed = std::env::temp_dir().join(format!("slosh_dx_override_{}.yaml", std::process::id()));
+        std::fs::write(
+            &fixed,
+            "slosh_node:\n  ros__parameters:\n    solver: {dx: 0.02, dt: 0.002}\n",
+        )
+        .unwrap();
+        let c = load(&fixed, Some(0.04));
+        std::fs::remove_file(&fixed).unwrap();
+        let c = c.unwrap();
+        assert_eq!(c.solver.dt_mode, DtMode::Fixed);
+        assert!((c.solver.dt - 0.004).abs() < 1e-15, "{}", c.solver.dt);
+        let c = load(&config("peer_sway.yaml"), None).unwrap();
+        assert_eq!((c.solver.dx, c.solver.dt), (0.01, 0.004));
+        // an override out of range is refused by name
+        let e = load(&config("molin_roll.yaml"), Some(0.5)).unwrap_err();
+        assert!(e.contains("solver.dx"), "{e}");
+    }
+}
