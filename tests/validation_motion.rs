@@ -231,8 +231,7 @@ fn l_loads_cross_check_in_motion() {
 fn check_peer_sway(dx: f64) {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/peer_sway.yaml");
     let mut cfg = Config::from_file(&path).unwrap();
-    cfg.solver.dt *= dx / cfg.solver.dx;
-    cfg.solver.dx = dx;
+    cfg.solver.set_dx(dx);
     let mut case = Case::new(&cfg).unwrap();
     let s = simulate(&mut case, 10.0, |_, _| {});
     let (amp, omega) = (cfg.motion.sway.amplitude, cfg.motion.sway.frequency);

@@ -84,9 +84,7 @@ enum Cmd {
 fn load(path: &std::path::Path, dx: Option<f64>) -> Result<Config, String> {
     let mut cfg = Config::from_file(path).map_err(|e| e.to_string())?;
     if let Some(dx) = dx {
-        // keep the configured dt/dx: a cap fit for dx 0.02 is twice the step at dx 0.01
-        cfg.solver.dt *= dx / cfg.solver.dx;
-        cfg.solver.dx = dx;
+        cfg.solver.set_dx(dx);
         cfg.validate().map_err(|e| e.to_string())?;
     }
     Ok(cfg)
@@ -307,12 +305,7 @@ fn main() -> ExitCode {
             let mut splits = Vec::new();
             for (name, dx) in chosen {
                 let path = configs.join(format!("{name}.yaml"));
-                let cfg = match load(&path, None).and_then(|mut c| {
-                    // keep the configured Courant-like ratio dt/dx at every resolution
-                    c.solver.dt *= dx / c.solver.dx;
-                    c.solver.dx = dx;
-                    c.validate().map(|_| c).map_err(|e| e.to_string())
-                }) {
+                let cfg = match load(&path, Some(dx)) {
                     Ok(c) => c,
                     Err(e) => {
                         eprintln!("error: {e}");

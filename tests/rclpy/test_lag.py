@@ -5,9 +5,9 @@ Molin roll (1 degree at 1.83 rad/s about the bottom centre) at dx 0.02, driven b
 100 Hz stamped with the wall clock (test_linear.py's peer), `output.max_lag` at its default 0.5 s.
 The step is pinned to the fixed 0.002 s with the CCSF on (`solver.dt_mode:=fixed`,
 `solver.tension:=true`), not the config's CFL step without it: the test needs a node that falls
-behind. At that step this case runs at a real-time factor of 0.1-0.45
-on the 2-core machine, so without the rule its lag grows by seconds per ten seconds (README
-"Measured"); at the CFL step it runs near real time, where skips would be rare.
+behind. At that step this case runs at a real-time factor of 0.1-0.45 on the 2-core machine, so
+without the rule its lag grows by seconds per ten seconds (README "Measured"); at the CFL step it
+runs near real time, where skips would be rare.
 
 Tolerances (stated):
 - every /diagnostics `lag_s` <= max_lag + that report's step_time_max_ms + 0.3 s: the rule is

@@ -120,8 +120,8 @@ def test_linear_loads_follow_the_newest_pose_within_20_ms(rclpy_context, node_pr
         # the diagnostics of the end of the run: one more period, and one whose window compared an
         # output. The MPS skips at this case's real-time factor (README "Time") and each skip
         # starts the window again, so a period that ends soon after a skip has compared none and
-        # reports NaN (one CI run in several at the fixed step with the CCSF, real-time factor ~0.3: skips
-    # every ~0.7 s, an MPS output every ~70 ms; at the config's CFL step, ~0.9, skips are rarer)
+        # reports NaN (one CI run in several at the fixed step with the CCSF, real-time factor ~0.3:
+        # skips every ~0.7 s, an MPS output every ~70 ms; at the config's CFL step, ~0.9, rarer)
         n_diag = len(peer.diags)
 
         def compared():
