@@ -15,6 +15,11 @@ latency: rclpy publishes a constant pose at 100 Hz stamped with the wall clock; 
          wall-clock poses, one run per value per round (--runs rounds, values interleaved so
          they share the machine's load), with the loads latency, the largest /diagnostics
          lag_s after 3 s, and the skips the node reported (lag_skips_total, lag_skipped_total_s).
+
+Every run also reports ppe_iterations (the median of /diagnostics' per-second means) and
+cpu_share: each node thread's CPU (% of one core, from /proc/PID/task) and this process's, the
+rclpy peer's, from 3 s to the end of the run (README "The ROS 2 node": why a node step costs
+more than an offline one).
 """
 
 import argparse
@@ -46,6 +51,29 @@ def stamp_s(s):
     return s.sec + s.nanosec * 1e-9
 
 
+def thread_ticks(pid):
+    """{tid: (name, user + system clock ticks)} of every thread of process `pid`."""
+    out = {}
+    for task in pathlib.Path(f"/proc/{pid}/task").iterdir():
+        try:
+            name = (task / "comm").read_text().strip()
+            f = (task / "stat").read_text().rsplit(")", 1)[1].split()
+            out[task.name] = (name, int(f[11]) + int(f[12]))
+        except (OSError, IndexError, ValueError):
+            pass  # the thread ended
+    return out
+
+
+def cpu_shares(a, b, wall, own):
+    """Per-thread CPU share (% of one core) of the node between snapshots `a` and `b`, largest
+    first, and this process's (the rclpy peer's) as "peer"."""
+    tck = os.sysconf("SC_CLK_TCK")
+    rows = [(name, 100.0 * (t - a[tid][1]) / tck / wall) for tid, (name, t) in b.items() if tid in a]
+    rows.sort(key=lambda r: -r[1])
+    rows.append(("peer", 100.0 * own / wall))
+    return ", ".join(f"{n} {v:.0f}%" for n, v in rows if v >= 0.5)
+
+
 def run_once(domain, config, extra, seconds, publish_poses, roll=None):
     """`roll(t)`: the pose's rotation (rad) about the section normal, t from the first pose."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
@@ -64,9 +92,12 @@ def run_once(domain, config, extra, seconds, publish_poses, roll=None):
     pub = node.create_publisher(PoseStamped, "/platform/pose", SENSOR)
     t_start, wall_start = time.monotonic(), time.time()
     next_pub = t_start
+    snap = None  # (node threads' ticks, wall, own CPU s) after the first 3 s
     try:
         while time.monotonic() - t_start < seconds:
             now = time.monotonic()
+            if snap is None and now - t_start > 3.0:
+                snap = (thread_ticks(proc.pid), now, sum(os.times()[:2]))
             if publish_poses and now >= next_pub:
                 p = PoseStamped()
                 p.header.stamp = node.get_clock().now().to_msg()
@@ -79,6 +110,10 @@ def run_once(domain, config, extra, seconds, publish_poses, roll=None):
                 sent.append((stamp_s(p.header.stamp), time.monotonic()))
                 next_pub = now + 0.01
             ex.spin_once(timeout_sec=0.002)
+        if snap is not None:
+            end = thread_ticks(proc.pid)
+            wall = time.monotonic() - snap[1]
+            cpu_share = cpu_shares(snap[0], end, wall, sum(os.times()[:2]) - snap[2])
     finally:
         proc.send_signal(signal.SIGINT)
         proc.wait(timeout=10)
@@ -86,12 +121,16 @@ def run_once(domain, config, extra, seconds, publish_poses, roll=None):
         node.destroy_node()
         ctx.try_shutdown()
     out = {}
+    if snap is not None:
+        out["cpu_share"] = cpu_share
     solver = [(m, t) for m, t in diags if t - t_start > 3.0]
     vals = lambda key: [float(kv.value) for m, _ in solver for s in m.status if s.name.endswith("solver")
                         for kv in s.values if kv.key == key and kv.value.lower() != "nan"]
     if vals("real_time_factor"):
         out["rtf"] = statistics.median(vals("real_time_factor"))
         out["step_ms"] = statistics.median(vals("step_time_mean_ms"))
+        if vals("ppe_iterations_mean"):
+            out["ppe_iterations"] = statistics.median(vals("ppe_iterations_mean"))
         out["lag_s"] = max(vals("lag_s"))
         out["resets"] = sum(vals("divergence_resets"))
         if vals("lag_skips_total"):
@@ -144,6 +183,8 @@ def main():
             print(label, res[-1], flush=True)
         for key in sorted({k for r in res for k in r}):
             xs = [r[key] for r in res if key in r]
+            if not all(isinstance(x, (int, float)) for x in xs):
+                continue  # cpu_share: printed per run
             print(f"  {label}: median {key} = {statistics.median(xs):.4g} over {len(xs)} runs")
     print("load average:", os.getloadavg())
 
@@ -163,6 +204,8 @@ def compare_max_lag(a, domain):
     for v, rs in res.items():
         for key in sorted({k for r in rs for k in r}):
             xs = [r[key] for r in rs if key in r]
+            if not all(isinstance(x, (int, float)) for x in xs):
+                continue  # cpu_share: printed per run
             print(f"  output.max_lag {v}: median {key} = {statistics.median(xs):.4g} over {len(xs)} runs")
     print("load average:", os.getloadavg())
 

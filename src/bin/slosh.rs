@@ -90,6 +90,11 @@ fn load(path: &std::path::Path, dx: Option<f64>) -> Result<Config, String> {
     Ok(cfg)
 }
 
+/// The case of a configuration file, with `--dx` applied ([`load`]).
+fn load_case(path: &std::path::Path, dx: Option<f64>) -> Result<Case, String> {
+    Case::new(&load(path, dx)?)
+}
+
 /// Process CPU time (user + system) in seconds, from /proc/self/stat.
 fn cpu_seconds() -> f64 {
     let Ok(s) = std::fs::read_to_string("/proc/self/stat") else {
@@ -185,21 +190,14 @@ fn main() -> ExitCode {
             quiet,
             record,
         } => {
-            let cfg = match load(&config, dx) {
+            let mut case = match load_case(&config, dx) {
                 Ok(c) => c,
                 Err(e) => {
                     eprintln!("error: {e}");
                     return ExitCode::from(2);
                 }
             };
-            let mut case = match Case::new(&cfg) {
-                Ok(c) => c,
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    return ExitCode::from(2);
-                }
-            };
-            let dur = duration.unwrap_or(cfg.run.duration);
+            let dur = duration.unwrap_or(case.cfg.run.duration);
             if !(dur > 0.0 && dur.is_finite()) {
                 eprintln!("error: --duration = {dur}: expected a positive number of seconds");
                 return ExitCode::from(2);
@@ -305,14 +303,7 @@ fn main() -> ExitCode {
             let mut splits = Vec::new();
             for (name, dx) in chosen {
                 let path = configs.join(format!("{name}.yaml"));
-                let cfg = match load(&path, Some(dx)) {
-                    Ok(c) => c,
-                    Err(e) => {
-                        eprintln!("error: {e}");
-                        return ExitCode::from(2);
-                    }
-                };
-                let mut case = match Case::new(&cfg) {
+                let mut case = match load_case(&path, Some(dx)) {
                     Ok(c) => c,
                     Err(e) => {
                         eprintln!("error: {e}");
