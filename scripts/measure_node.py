@@ -54,13 +54,17 @@ def stamp_s(s):
 def thread_ticks(pid):
     """{tid: (name, user + system clock ticks)} of every thread of process `pid`."""
     out = {}
-    for task in pathlib.Path(f"/proc/{pid}/task").iterdir():
+    try:
+        tasks = list(pathlib.Path(f"/proc/{pid}/task").iterdir())
+    except OSError:
+        return out  # the process is gone
+    for task in tasks:
         try:
             name = (task / "comm").read_text().strip()
             f = (task / "stat").read_text().rsplit(")", 1)[1].split()
             out[task.name] = (name, int(f[11]) + int(f[12]))
         except (OSError, IndexError, ValueError):
-            pass  # the thread ended
+            pass  # the thread ended (its time is lost to the shares)
     return out
 
 
@@ -68,7 +72,8 @@ def cpu_shares(a, b, wall, own):
     """Per-thread CPU share (% of one core) of the node between snapshots `a` and `b`, largest
     first, and this process's (the rclpy peer's) as "peer"."""
     tck = os.sysconf("SC_CLK_TCK")
-    rows = [(name, 100.0 * (t - a[tid][1]) / tck / wall) for tid, (name, t) in b.items() if tid in a]
+    # a thread started after the first snapshot counts from zero
+    rows = [(name, 100.0 * (t - a.get(tid, (name, 0))[1]) / tck / wall) for tid, (name, t) in b.items()]
     rows.sort(key=lambda r: -r[1])
     rows.append(("peer", 100.0 * own / wall))
     return ", ".join(f"{n} {v:.0f}%" for n, v in rows if v >= 0.5)
@@ -110,6 +115,7 @@ def run_once(domain, config, extra, seconds, publish_poses, roll=None):
                 sent.append((stamp_s(p.header.stamp), time.monotonic()))
                 next_pub = now + 0.01
             ex.spin_once(timeout_sec=0.002)
+        exited_early = proc.poll() is not None
         if snap is not None:
             end = thread_ticks(proc.pid)
             wall = time.monotonic() - snap[1]
@@ -123,6 +129,8 @@ def run_once(domain, config, extra, seconds, publish_poses, roll=None):
     out = {}
     if snap is not None:
         out["cpu_share"] = cpu_share
+    if exited_early:
+        out["exited_early"] = 1  # the node ended before the run did: its figures are partial
     solver = [(m, t) for m, t in diags if t - t_start > 3.0]
     vals = lambda key: [float(kv.value) for m, _ in solver for s in m.status if s.name.endswith("solver")
                         for kv in s.values if kv.key == key and kv.value.lower() != "nan"]
