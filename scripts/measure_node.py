@@ -79,6 +79,14 @@ def cpu_shares(a, b, wall, own):
     return ", ".join(f"{n} {v:.0f}%" for n, v in rows if v >= 0.5)
 
 
+def print_medians(label, runs):
+    """The median over `runs` (dicts of run_once) of each numeric key (cpu_share is per run)."""
+    for key in sorted({k for r in runs for k in r}):
+        xs = [r[key] for r in runs if key in r]
+        if all(isinstance(x, (int, float)) for x in xs):
+            print(f"  {label}: median {key} = {statistics.median(xs):.4g} over {len(xs)} runs")
+
+
 def run_once(domain, config, extra, seconds, publish_poses, roll=None):
     """`roll(t)`: the pose's rotation (rad) about the section normal, t from the first pose."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
@@ -189,11 +197,7 @@ def main():
             res.append(run_once(domain, cfg, extra, a.seconds, poses))
             domain += 1
             print(label, res[-1], flush=True)
-        for key in sorted({k for r in res for k in r}):
-            xs = [r[key] for r in res if key in r]
-            if not all(isinstance(x, (int, float)) for x in xs):
-                continue  # cpu_share: printed per run
-            print(f"  {label}: median {key} = {statistics.median(xs):.4g} over {len(xs)} runs")
+        print_medians(label, res)
     print("load average:", os.getloadavg())
 
 
@@ -210,11 +214,7 @@ def compare_max_lag(a, domain):
             print(f"molin_roll dx 0.02 roll poses, output.max_lag {v}:", res[v][-1], "load average:", os.getloadavg(),
                   flush=True)
     for v, rs in res.items():
-        for key in sorted({k for r in rs for k in r}):
-            xs = [r[key] for r in rs if key in r]
-            if not all(isinstance(x, (int, float)) for x in xs):
-                continue  # cpu_share: printed per run
-            print(f"  output.max_lag {v}: median {key} = {statistics.median(xs):.4g} over {len(xs)} runs")
+        print_medians(f"output.max_lag {v}", rs)
     print("load average:", os.getloadavg())
 
 

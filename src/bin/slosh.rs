@@ -82,12 +82,7 @@ enum Cmd {
 }
 
 fn load(path: &std::path::Path, dx: Option<f64>) -> Result<Config, String> {
-    let mut cfg = Config::from_file(path).map_err(|e| e.to_string())?;
-    if let Some(dx) = dx {
-        cfg.solver.set_dx(dx);
-        cfg.validate().map_err(|e| e.to_string())?;
-    }
-    Ok(cfg)
+    Config::from_file_at_dx(path, dx).map_err(|e| e.to_string())
 }
 
 /// The case of a configuration file, with `--dx` applied ([`load`]).

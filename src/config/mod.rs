@@ -99,6 +99,17 @@ impl Config {
         Ok(cfg)
     }
 
+    /// [`Self::from_file`] at another particle spacing: with `Some(dx)`, `solver.dx` is set to it
+    /// and dt scaled in proportion ([`SolverConfig::set_dx`]), then validated again.
+    pub fn from_file_at_dx(path: &std::path::Path, dx: Option<f64>) -> Result<Self, ConfigError> {
+        let mut cfg = Self::from_file(path)?;
+        if let Some(dx) = dx {
+            cfg.solver.set_dx(dx);
+            cfg.validate()?;
+        }
+        Ok(cfg)
+    }
+
     /// The configuration as ROS 2 parameter YAML (what the node resolved).
     pub fn to_yaml(&self) -> String {
         let mut m = serde_yaml_ng::Mapping::new();

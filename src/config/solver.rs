@@ -59,7 +59,7 @@ impl std::ops::DerefMut for SolverConfig {
 impl SolverConfig {
     /// Sets the particle spacing to `dx` (m) and scales `dt` (the fixed step, or the cap of the
     /// CFL step) in proportion, so that dt/dx stays as configured: a cap fit for dx 0.02 is twice
-    /// the step at dx 0.01. Used by `slosh run --dx`, `slosh bench` and the tests at other dx.
+    /// the step at dx 0.01. Used through [`super::Config::from_file_at_dx`].
     pub fn set_dx(&mut self, dx: f64) {
         self.dt *= dx / self.params.dx;
         self.params.dx = dx;

@@ -185,8 +185,7 @@ impl SwayTank {
 /// spacing `dx` with the cap scaled with dx (as `slosh bench`).
 pub fn molin_ramped_roll(dx: f64) -> Config {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/molin_roll.yaml");
-    let mut cfg = Config::from_file(&path).unwrap();
-    cfg.solver.set_dx(dx);
+    let mut cfg = Config::from_file_at_dx(&path, Some(dx)).unwrap();
     assert_eq!((cfg.motion.roll.amplitude, cfg.motion.roll.frequency), (1.0, 1.83));
     assert_eq!((cfg.motion.pivot_x, cfg.motion.pivot_z), (0.54, 0.0));
     cfg.motion.ramp_time = 2.0 * 2.0 * std::f64::consts::PI / 1.83;
