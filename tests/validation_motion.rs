@@ -229,8 +229,7 @@ fn l_loads_cross_check_in_motion() {
 /// the first two periods against the linear theory of Faltinsen ([`SwayTank::elevation`]):
 /// the rms difference within 10 % of the largest linear elevation there.
 fn check_peer_sway(dx: f64) {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/peer_sway.yaml");
-    let cfg = Config::from_file_at_dx(&path, Some(dx)).unwrap();
+    let cfg = shipped_config("peer_sway.yaml", dx);
     let mut case = Case::new(&cfg).unwrap();
     let s = simulate(&mut case, 10.0, |_, _| {});
     let (amp, omega) = (cfg.motion.sway.amplitude, cfg.motion.sway.frequency);

@@ -179,13 +179,21 @@ impl SwayTank {
     }
 }
 
+/// The shipped configuration `config/<name>` at spacing `dx` (dt or its cap scaled with dx,
+/// as `slosh run --dx`).
+pub fn shipped_config(name: &str, dx: f64) -> Config {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("config")
+        .join(name);
+    Config::from_file_at_dx(&path, Some(dx)).unwrap()
+}
+
 /// The ramped Molin roll of row k: the product's case, `config/molin_roll.yaml` (1° at 1.83 rad/s
 /// about the bottom centre, its CFL step capped at 0.008 s at dx 0.02 m), faded in over two periods
 /// (slosh's smoothstep, as the reference case), probes at both walls (x = 0.02 and 1.06 m), at
 /// spacing `dx` with the cap scaled with dx (as `slosh bench`).
 pub fn molin_ramped_roll(dx: f64) -> Config {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/molin_roll.yaml");
-    let mut cfg = Config::from_file_at_dx(&path, Some(dx)).unwrap();
+    let mut cfg = shipped_config("molin_roll.yaml", dx);
     assert_eq!((cfg.motion.roll.amplitude, cfg.motion.roll.frequency), (1.0, 1.83));
     assert_eq!((cfg.motion.pivot_x, cfg.motion.pivot_z), (0.54, 0.0));
     cfg.motion.ramp_time = 2.0 * 2.0 * std::f64::consts::PI / 1.83;
